@@ -1,0 +1,2 @@
+//! Criterion benches of plato-ilqg (filled in by its issue).
+fn main() {}

@@ -1,0 +1,2 @@
+//! plato-algos (in progress).
+#![warn(missing_docs)]

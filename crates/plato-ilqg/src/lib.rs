@@ -1,0 +1,2 @@
+//! plato-ilqg (in progress).
+#![warn(missing_docs)]

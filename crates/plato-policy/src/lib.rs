@@ -1,0 +1,2 @@
+//! plato-policy (in progress).
+#![warn(missing_docs)]

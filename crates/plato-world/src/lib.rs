@@ -1,0 +1,2 @@
+//! plato-world (in progress).
+#![warn(missing_docs)]
