@@ -3,7 +3,7 @@
 //!
 //! Robotics projects that need only one piece depend on that crate directly
 //! (`plato-dynamics`, `plato-ilqg`, `plato-world`, `plato-policy`,
-//! `plato-algos`).
+//! `plato-algos`, `plato-experiments`).
 #![warn(missing_docs)]
 
 pub use plato_algos as algos;
@@ -11,3 +11,4 @@ pub use plato_dynamics as dynamics;
 pub use plato_ilqg as ilqg;
 pub use plato_policy as policy;
 pub use plato_world as world;
+pub use plato_experiments as experiments;

@@ -1,0 +1,2 @@
+//! plato-experiments (in progress).
+#![warn(missing_docs)]
