@@ -1,0 +1,865 @@
+//! A quadrotor with the rotor-drag model of Martin & Salaün (2010), with the
+//! AscTec Hummingbird parameters used by the RotorS simulator.
+//!
+//! # Frames and layout
+//!
+//! * **World frame**: z up, gravity `(0, 0, −g)`.
+//! * **Body frame** (FLU): x forward, y left, z up along the rotor axes.
+//! * **Orientation** `q` is the unit quaternion that maps body vectors to
+//!   world vectors, `a_world = R(q) a_body`, stored **scalar first**
+//!   `(w, x, y, z)` at state indices 3..7. (nalgebra's `Quaternion::coords`
+//!   is scalar *last*; use [`orientation`] and [`state_from_parts`] to
+//!   convert.)
+//! * **Rotor layout: plus (+) configuration**, arm length `l`: rotor 0 front
+//!   `(l, 0, 0)`, rotor 1 left `(0, l, 0)`, rotor 2 back `(−l, 0, 0)`, rotor 3
+//!   right `(0, −l, 0)`. Rotors 0 and 2 spin counter-clockwise seen from above
+//!   (spin vector +z, `s = +1`), rotors 1 and 3 clockwise (`s = −1`); the
+//!   control vector is `u = [ω₀, ω₁, ω₂, ω₃]` in rad/s, in this order.
+//!
+//! Sign conventions that follow (and are tested): speeding up rotor 1 (left)
+//! relative to rotor 3 (right) gives a positive roll rate about body +x (left
+//! side rises); speeding up rotor 0 (front) relative to rotor 2 gives a
+//! negative pitch rate about body +y (nose rises); speeding up the clockwise
+//! pair 1, 3 relative to 0, 2 gives a positive yaw rate about body +z
+//! (counter-clockwise seen from above).
+//!
+//! # State and tangent space
+//!
+//! `x = [p (3, world, m), q (4, w x y z), v (3, world, m/s), ω (3, body,
+//! rad/s)]`, 13 numbers (see [`index`]). The tangent space has 12:
+//! `dx = [dp, dθ, dv, dω]` with a **body-frame** rotation vector `dθ`
+//! (radians): `x ⊕ dx` has orientation `q ⊗ exp(dθ/2)`, and
+//! `x₁ ⊖ x₀` has `dθ = 2 log(q₀* ⊗ q₁)` on the short arc (|dθ| ≤ π).
+//!
+//! # Model
+//!
+//! With thrust `Tᵢ = k_f ωᵢ²`, rotor positions `rᵢ`, the projection
+//! `P = diag(1, 1, 0)` onto the rotor plane and the body air velocity at each
+//! rotor `aᵢ = R(q)ᵀ v + ω × rᵢ` (still air), each rotor applies, in the body
+//! frame,
+//!
+//! * force `Fᵢ = Tᵢ e_z − c_d |ωᵢ| P aᵢ` (thrust plus rotor drag, which
+//!   opposes the air velocity's in-plane part) at `rᵢ`;
+//! * yaw reaction moment `−sᵢ k_m Tᵢ e_z`;
+//! * rolling moment `−sᵢ μ |ωᵢ| P aᵢ` (blade-flapping moment about the
+//!   in-plane air-velocity axis, the RotorS convention).
+//!
+//! The continuous dynamics are
+//!
+//! ```text
+//! p' = v
+//! q' = ½ q ⊗ (0, ω)
+//! m v' = m (0, 0, −g) + R(q) Σ Fᵢ
+//! J ω' = Σ (rᵢ × Fᵢ − sᵢ k_m Tᵢ e_z − sᵢ μ |ωᵢ| P aᵢ) − ω × J ω
+//! ```
+//!
+//! The drag forces' moments `rᵢ × (−c_d |ωᵢ| P aᵢ)` are included; with all
+//! rotors in the body xy plane they only act about body z (yaw damping and a
+//! velocity-dependent yaw term for unequal rotor speeds).
+//!
+//! One [`Dynamics::step`] is classical RK4 over the control period `dt` with
+//! `u` held constant (zero-order hold), evaluated on the 13-vector (inside a
+//! stage the quaternion may leave the unit sphere by O(dt²) and `R(q)` is used
+//! in its homogeneous quadratic form, which keeps RK4 fourth-order), followed
+//! by renormalisation of `q`. Because the motor speeds are clamped into
+//! `[motor_speed_min, motor_speed_max]` with `motor_speed_min ≥ 0`,
+//! `|ωᵢ| = ωᵢ`; the derivative of `|ωᵢ|` is taken as `+1` (the one-sided
+//! derivative inside the box, also at `ωᵢ = 0`).
+//!
+//! # Robustness
+//!
+//! [`Dynamics::step`] never returns NaN or infinity for finite input:
+//! controls are clamped into the motor box (NaN → `motor_speed_min`), the
+//! input quaternion is renormalised (an all-zero one is replaced by the
+//! identity), and positions, velocities and angular velocities are saturated
+//! componentwise at [`POSITION_LIMIT`], [`VELOCITY_LIMIT`] and
+//! [`ANGULAR_VELOCITY_LIMIT`] (far outside any flight envelope, where the
+//! model is meaningless anyway). Non-finite state components propagate to the
+//! output; use [`Quadrotor::validate_state`] or [`Quadrotor::try_step`] to get
+//! an error instead.
+//!
+//! # Jacobians
+//!
+//! [`Dynamics::step_with_jacobians`] differentiates the RK4 step exactly (up
+//! to rounding): each stage's continuous Jacobian is formed analytically and
+//! the stage sensitivities are chained in closed form, then mapped into the
+//! tangent spaces at the input and output states, including the final
+//! renormalisation. No finite differences are involved; see
+//! [`crate::check`] for the checker used to test it.
+
+use nalgebra::{
+    Matrix3, Matrix3x4, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3, Vector4,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::Dynamics;
+use crate::error::DynamicsError;
+use crate::so3;
+
+/// A quadrotor state: `[p (3), q (4, w x y z), v (3), ω (3)]`.
+pub type State = SVector<f64, 13>;
+/// A quadrotor tangent vector: `[dp (3), dθ (3, body), dv (3), dω (3)]`.
+pub type Tangent = SVector<f64, 12>;
+/// Motor angular velocities `[ω₀, ω₁, ω₂, ω₃]`, rad/s.
+pub type Control = SVector<f64, 4>;
+
+/// Start indices of the blocks of [`State`] and [`Tangent`] vectors.
+pub mod index {
+    /// Position `p` (world, m): state indices 0..3.
+    pub const POSITION: usize = 0;
+    /// Orientation quaternion `(w, x, y, z)`: state indices 3..7.
+    pub const ORIENTATION: usize = 3;
+    /// Linear velocity `v` (world, m/s): state indices 7..10.
+    pub const VELOCITY: usize = 7;
+    /// Angular velocity `ω` (body, rad/s): state indices 10..13.
+    pub const ANGULAR_VELOCITY: usize = 10;
+    /// Tangent position block `dp`: tangent indices 0..3.
+    pub const TANGENT_POSITION: usize = 0;
+    /// Tangent rotation block `dθ` (body frame, rad): tangent indices 3..6.
+    pub const TANGENT_ROTATION: usize = 3;
+    /// Tangent velocity block `dv`: tangent indices 6..9.
+    pub const TANGENT_VELOCITY: usize = 6;
+    /// Tangent angular-velocity block `dω`: tangent indices 9..12.
+    pub const TANGENT_ANGULAR_VELOCITY: usize = 9;
+}
+
+/// Saturation of each position component inside [`Dynamics::step`], metres.
+pub const POSITION_LIMIT: f64 = 1e9;
+/// Saturation of each linear-velocity component inside [`Dynamics::step`], m/s.
+pub const VELOCITY_LIMIT: f64 = 1e3;
+/// Saturation of each angular-velocity component inside [`Dynamics::step`], rad/s.
+pub const ANGULAR_VELOCITY_LIMIT: f64 = 1e3;
+
+/// Position `p` (world frame, metres).
+pub fn position(x: &State) -> Vector3<f64> {
+    x.fixed_rows::<3>(index::POSITION).into_owned()
+}
+
+/// Orientation as a nalgebra unit quaternion (normalised; the identity if the
+/// stored quaternion is zero or not finite).
+pub fn orientation(x: &State) -> UnitQuaternion<f64> {
+    let q = x.fixed_rows::<4>(index::ORIENTATION).into_owned();
+    match so3::normalize(&q) {
+        Some(q) => UnitQuaternion::new_unchecked(Quaternion::new(q[0], q[1], q[2], q[3])),
+        None => UnitQuaternion::identity(),
+    }
+}
+
+/// Orientation quaternion exactly as stored, `(w, x, y, z)`.
+pub fn orientation_wxyz(x: &State) -> Vector4<f64> {
+    x.fixed_rows::<4>(index::ORIENTATION).into_owned()
+}
+
+/// Linear velocity `v` (world frame, m/s).
+pub fn velocity(x: &State) -> Vector3<f64> {
+    x.fixed_rows::<3>(index::VELOCITY).into_owned()
+}
+
+/// Angular velocity `ω` (body frame, rad/s).
+pub fn angular_velocity(x: &State) -> Vector3<f64> {
+    x.fixed_rows::<3>(index::ANGULAR_VELOCITY).into_owned()
+}
+
+/// Assemble a state from position (m, world), orientation (body to world),
+/// linear velocity (m/s, world) and angular velocity (rad/s, body).
+pub fn state_from_parts(
+    p: &Vector3<f64>,
+    q: &UnitQuaternion<f64>,
+    v: &Vector3<f64>,
+    w: &Vector3<f64>,
+) -> State {
+    let mut x = State::zeros();
+    x.fixed_rows_mut::<3>(index::POSITION).copy_from(p);
+    x[index::ORIENTATION] = q.w;
+    x[index::ORIENTATION + 1] = q.i;
+    x[index::ORIENTATION + 2] = q.j;
+    x[index::ORIENTATION + 3] = q.k;
+    x.fixed_rows_mut::<3>(index::VELOCITY).copy_from(v);
+    x.fixed_rows_mut::<3>(index::ANGULAR_VELOCITY).copy_from(w);
+    x
+}
+
+/// A level vehicle at rest at position `p` (metres).
+pub fn state_at_rest(p: &Vector3<f64>) -> State {
+    state_from_parts(
+        p,
+        &UnitQuaternion::identity(),
+        &Vector3::zeros(),
+        &Vector3::zeros(),
+    )
+}
+
+/// Physical parameters of [`Quadrotor`]. [`Default`] is the AscTec
+/// Hummingbird of the RotorS simulator with a 0.03 s control period.
+///
+/// Serialises with serde; missing fields take their default values, unknown
+/// fields are rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct QuadrotorParams {
+    /// Vehicle mass `m`, kg. Must be finite and > 0. Default 0.68.
+    pub mass: f64,
+    /// Distance from the centre of mass to each rotor axis `l`, m. Must be
+    /// finite and > 0. Default 0.17.
+    pub arm_length: f64,
+    /// Principal moments of inertia `(J_xx, J_yy, J_zz)` about the body axes,
+    /// kg m². Each must be finite and > 0, and they must satisfy the
+    /// triangle inequality of a rigid body. Default (0.007, 0.007, 0.012).
+    pub inertia: [f64; 3],
+    /// Thrust coefficient `k_f` (thrust `k_f ωᵢ²` along body z), N s².
+    /// Must be finite and > 0. Default 8.54858e-6.
+    pub thrust_coefficient: f64,
+    /// Rotor moment constant `k_m` (yaw reaction moment `k_m Tᵢ` per rotor),
+    /// m. Must be finite and ≥ 0. Default 0.016.
+    pub moment_constant: f64,
+    /// Rotor drag coefficient `c_d` (force `c_d |ωᵢ|` times the in-plane air
+    /// velocity), N s² / m. Must be finite and ≥ 0. Default 8.06428e-5.
+    pub rotor_drag_coefficient: f64,
+    /// Rolling moment coefficient `μ` (moment `μ |ωᵢ|` times the in-plane air
+    /// velocity, about that velocity's axis), N s². Must be finite and ≥ 0.
+    /// Default 1e-6.
+    pub rolling_moment_coefficient: f64,
+    /// Gravitational acceleration `g` (acts along world −z), m/s². Must be
+    /// finite and ≥ 0. Default 9.81.
+    pub gravity: f64,
+    /// Lower motor speed bound, rad/s. Must be finite and ≥ 0 (the model uses
+    /// `|ωᵢ| = ωᵢ`) and at most the hover speed. Default 0.
+    pub motor_speed_min: f64,
+    /// Upper motor speed bound, rad/s. Must be finite, > `motor_speed_min`
+    /// and at least the hover speed `sqrt(m g / (4 k_f))`. Default 838.
+    pub motor_speed_max: f64,
+    /// Control period (zero-order hold) of one step, s. Must be finite and in
+    /// (0, 1]. Default 0.03 (the MPC knot spacing).
+    pub dt: f64,
+}
+
+impl Default for QuadrotorParams {
+    fn default() -> Self {
+        Self {
+            mass: 0.68,
+            arm_length: 0.17,
+            inertia: [0.007, 0.007, 0.012],
+            thrust_coefficient: 8.54858e-6,
+            moment_constant: 0.016,
+            rotor_drag_coefficient: 8.06428e-5,
+            rolling_moment_coefficient: 1e-6,
+            gravity: 9.81,
+            motor_speed_min: 0.0,
+            motor_speed_max: 838.0,
+            dt: 0.03,
+        }
+    }
+}
+
+fn positive(field: &'static str, value: f64) -> Result<(), DynamicsError> {
+    if value > 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(DynamicsError::InvalidParameter {
+            field,
+            value,
+            allowed: "finite and > 0",
+        })
+    }
+}
+
+fn non_negative(field: &'static str, value: f64) -> Result<(), DynamicsError> {
+    if value >= 0.0 && value.is_finite() {
+        Ok(())
+    } else {
+        Err(DynamicsError::InvalidParameter {
+            field,
+            value,
+            allowed: "finite and >= 0",
+        })
+    }
+}
+
+impl QuadrotorParams {
+    /// Check every field against its documented range.
+    pub fn validate(&self) -> Result<(), DynamicsError> {
+        positive("mass", self.mass)?;
+        positive("arm_length", self.arm_length)?;
+        let names = ["inertia[0]", "inertia[1]", "inertia[2]"];
+        for (name, &j) in names.iter().zip(&self.inertia) {
+            positive(name, j)?;
+        }
+        for (k, &field) in names.iter().enumerate() {
+            let (a, b, c) = (
+                self.inertia[k],
+                self.inertia[(k + 1) % 3],
+                self.inertia[(k + 2) % 3],
+            );
+            if a > b + c {
+                return Err(DynamicsError::InvalidParameter {
+                    field,
+                    value: a,
+                    allowed: "at most the sum of the other two principal moments (rigid body)",
+                });
+            }
+        }
+        positive("thrust_coefficient", self.thrust_coefficient)?;
+        non_negative("moment_constant", self.moment_constant)?;
+        non_negative("rotor_drag_coefficient", self.rotor_drag_coefficient)?;
+        non_negative(
+            "rolling_moment_coefficient",
+            self.rolling_moment_coefficient,
+        )?;
+        non_negative("gravity", self.gravity)?;
+        non_negative("motor_speed_min", self.motor_speed_min)?;
+        if !(self.motor_speed_max > self.motor_speed_min && self.motor_speed_max.is_finite()) {
+            return Err(DynamicsError::InvalidParameter {
+                field: "motor_speed_max",
+                value: self.motor_speed_max,
+                allowed: "finite and > motor_speed_min",
+            });
+        }
+        if !(self.dt > 0.0 && self.dt <= 1.0) {
+            return Err(DynamicsError::InvalidParameter {
+                field: "dt",
+                value: self.dt,
+                allowed: "in (0, 1] seconds",
+            });
+        }
+        let hover = self.hover_speed();
+        if hover < self.motor_speed_min {
+            return Err(DynamicsError::InvalidParameter {
+                field: "motor_speed_min",
+                value: self.motor_speed_min,
+                allowed: "at most the hover speed sqrt(m g / (4 k_f))",
+            });
+        }
+        if hover > self.motor_speed_max {
+            return Err(DynamicsError::InvalidParameter {
+                field: "motor_speed_max",
+                value: self.motor_speed_max,
+                allowed: "at least the hover speed sqrt(m g / (4 k_f))",
+            });
+        }
+        Ok(())
+    }
+
+    /// Motor speed at which the four rotors together balance gravity,
+    /// `sqrt(m g / (4 k_f))`, rad/s (≈ 441.7 for the Hummingbird).
+    pub fn hover_speed(&self) -> f64 {
+        (self.mass * self.gravity / (4.0 * self.thrust_coefficient)).sqrt()
+    }
+}
+
+/// Rotor positions in the body frame (plus configuration), metres / `l`.
+const ROTOR_DIRECTIONS: [[f64; 2]; 4] = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
+/// Spin direction of each rotor: +1 counter-clockwise seen from above.
+const ROTOR_SPIN: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
+
+/// The Martin & Salaün rotor-drag quadrotor as a [`Dynamics`]`<13, 12, 4>`
+/// (see the [module docs](self) for frames, layout and equations).
+///
+/// ```
+/// use plato_dynamics::{Dynamics, Quadrotor, QuadrotorParams};
+/// use plato_dynamics::quadrotor::{position, state_at_rest};
+/// use nalgebra::Vector3;
+///
+/// let quad = Quadrotor::new(QuadrotorParams::default())?;
+/// let x0 = state_at_rest(&Vector3::new(0.0, 0.0, 1.0));
+/// let x1 = quad.step(&x0, &quad.hover_control());
+/// assert!((position(&x1) - position(&x0)).norm() < 1e-9);
+/// # Ok::<(), plato_dynamics::DynamicsError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quadrotor {
+    params: QuadrotorParams,
+    inv_mass: f64,
+    inertia: Vector3<f64>,
+    inv_inertia: Vector3<f64>,
+    rotors: [Vector3<f64>; 4],
+    hover: f64,
+}
+
+/// Control-dependent terms of the body wrench, constant over one step. The
+/// body force and moment are affine in `(v_b, ω)` for fixed motor speeds:
+/// `F = (0, 0, T) + A_fv v_b + A_fw ω`, `M = M_u + A_mv v_b + A_mw ω`.
+#[derive(Debug, Clone, Copy)]
+struct Wrench {
+    u: [f64; 4],
+    thrust: f64,
+    moment_u: Vector3<f64>,
+    a_fv: Matrix3<f64>,
+    a_fw: Matrix3<f64>,
+    a_mv: Matrix3<f64>,
+    a_mw: Matrix3<f64>,
+}
+
+/// Reduced state of an RK4 stage: `(q, v, ω)` (position does not enter `f`).
+type Reduced = SVector<f64, 10>;
+/// Sensitivities of a reduced stage state to the 13 directions
+/// `[dθ (3), dv (3), dω (3), du (4)]`.
+type Sens = SMatrix<f64, 10, 13>;
+
+impl Quadrotor {
+    /// A quadrotor with the given parameters, validated (see
+    /// [`QuadrotorParams`] for each field's range).
+    pub fn new(params: QuadrotorParams) -> Result<Self, DynamicsError> {
+        params.validate()?;
+        Ok(Self::from_valid(params))
+    }
+
+    /// Build from parameters that passed [`QuadrotorParams::validate`].
+    fn from_valid(params: QuadrotorParams) -> Self {
+        let l = params.arm_length;
+        let rotors = ROTOR_DIRECTIONS.map(|[a, b]| Vector3::new(a * l, b * l, 0.0));
+        let inertia = Vector3::from(params.inertia);
+        Self {
+            params,
+            inv_mass: 1.0 / params.mass,
+            inertia,
+            inv_inertia: inertia.map(|j| 1.0 / j),
+            rotors,
+            hover: params.hover_speed(),
+        }
+    }
+
+    /// The AscTec Hummingbird ([`QuadrotorParams::default`]).
+    pub fn hummingbird() -> Self {
+        // The defaults pass validation (tested in `defaults_are_valid`).
+        Self::from_valid(QuadrotorParams::default())
+    }
+
+    /// The parameters this model was built with.
+    pub fn params(&self) -> &QuadrotorParams {
+        &self.params
+    }
+
+    /// The four equal motor speeds that balance gravity, rad/s.
+    pub fn hover_control(&self) -> Control {
+        Control::repeat(self.hover)
+    }
+
+    /// Body-frame rotor positions (plus configuration, see module docs), m.
+    pub fn rotor_positions(&self) -> [Vector3<f64>; 4] {
+        self.rotors
+    }
+
+    /// Spin direction of each rotor: +1 counter-clockwise seen from above.
+    pub fn rotor_spins(&self) -> [f64; 4] {
+        ROTOR_SPIN
+    }
+
+    /// Check a state: every component finite, each velocity, angular velocity
+    /// and position component inside the saturation limits ([`VELOCITY_LIMIT`]
+    /// etc.) and a nonzero quaternion. Returns a copy with the quaternion
+    /// normalised (a non-unit but nonzero quaternion is accepted and scaled to
+    /// unit norm; its sign is kept).
+    pub fn validate_state(&self, x: &State) -> Result<State, DynamicsError> {
+        if x.iter().any(|c| !c.is_finite()) {
+            return Err(DynamicsError::InvalidState {
+                reason: "a component is not finite",
+            });
+        }
+        if position(x).amax() > POSITION_LIMIT {
+            return Err(DynamicsError::InvalidState {
+                reason: "a position component exceeds POSITION_LIMIT (1e9 m)",
+            });
+        }
+        if velocity(x).amax() > VELOCITY_LIMIT {
+            return Err(DynamicsError::InvalidState {
+                reason: "a velocity component exceeds VELOCITY_LIMIT (1e3 m/s)",
+            });
+        }
+        if angular_velocity(x).amax() > ANGULAR_VELOCITY_LIMIT {
+            return Err(DynamicsError::InvalidState {
+                reason: "an angular velocity component exceeds ANGULAR_VELOCITY_LIMIT (1e3 rad/s)",
+            });
+        }
+        let q = so3::normalize(&orientation_wxyz(x)).ok_or(DynamicsError::InvalidState {
+            reason: "the orientation quaternion is zero and cannot be normalised",
+        })?;
+        let mut out = *x;
+        out.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&q);
+        Ok(out)
+    }
+
+    /// [`Dynamics::step`] with checked input: the state must pass
+    /// [`Quadrotor::validate_state`] and every control must be finite
+    /// (finite out-of-range controls are still clamped).
+    pub fn try_step(&self, x: &State, u: &Control) -> Result<State, DynamicsError> {
+        let x = self.validate_state(x)?;
+        if let Some(&bad) = u.iter().find(|c| !c.is_finite()) {
+            return Err(DynamicsError::InvalidParameter {
+                field: "control",
+                value: bad,
+                allowed: "finite motor speeds in rad/s (finite values are clamped into the motor box)",
+            });
+        }
+        Ok(self.step(&x, u))
+    }
+
+    /// Time derivative of the state `(p', q', v', ω')` at `x` under motor
+    /// speeds `u` (clamped), in SI units. `q'` is `½ q ⊗ (0, ω)`.
+    pub fn state_derivative(&self, x: &State, u: &Control) -> State {
+        let wr = self.wrench(&self.clamp_control(u));
+        let z = x.fixed_rows::<10>(index::ORIENTATION).into_owned();
+        let k = self.reduced_derivative(&wr, &z);
+        let mut out = State::zeros();
+        out.fixed_rows_mut::<3>(0).copy_from(&velocity(x));
+        out.fixed_rows_mut::<10>(3).copy_from(&k);
+        out
+    }
+
+    /// Body-frame force (N) and moment (N m) on the vehicle at state `x` under
+    /// motor speeds `u` (clamped), excluding gravity and the gyroscopic term.
+    pub fn body_wrench(&self, x: &State, u: &Control) -> (Vector3<f64>, Vector3<f64>) {
+        let wr = self.wrench(&self.clamp_control(u));
+        let q = orientation_wxyz(x);
+        let vb = so3::rotation(&q).transpose() * velocity(x);
+        let w = angular_velocity(x);
+        let f = Vector3::new(0.0, 0.0, wr.thrust) + wr.a_fv * vb + wr.a_fw * w;
+        let m = wr.moment_u + wr.a_mv * vb + wr.a_mw * w;
+        (f, m)
+    }
+
+    /// Saturate and renormalise the input state (see module docs).
+    fn sanitize(&self, x: &State) -> State {
+        let mut s = *x;
+        for i in 0..3 {
+            s[index::POSITION + i] = s[index::POSITION + i].clamp(-POSITION_LIMIT, POSITION_LIMIT);
+            s[index::VELOCITY + i] = s[index::VELOCITY + i].clamp(-VELOCITY_LIMIT, VELOCITY_LIMIT);
+            s[index::ANGULAR_VELOCITY + i] = s[index::ANGULAR_VELOCITY + i]
+                .clamp(-ANGULAR_VELOCITY_LIMIT, ANGULAR_VELOCITY_LIMIT);
+        }
+        let q = orientation_wxyz(&s);
+        let qn = if q.iter().any(|c| c.is_nan()) {
+            q
+        } else {
+            so3::normalize(&q).unwrap_or(Vector4::new(1.0, 0.0, 0.0, 0.0))
+        };
+        s.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&qn);
+        s
+    }
+
+    /// Precompute the control-dependent wrench terms for clamped `u`.
+    fn wrench(&self, u: &Control) -> Wrench {
+        let p = &self.params;
+        let (cd, mu, km, kf) = (
+            p.rotor_drag_coefficient,
+            p.rolling_moment_coefficient,
+            p.moment_constant,
+            p.thrust_coefficient,
+        );
+        let proj = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.0));
+        let ez = Vector3::z();
+        let mut thrust = 0.0;
+        let mut moment_u = Vector3::zeros();
+        let mut sigma = 0.0;
+        let mut sigma_s = 0.0;
+        let mut rho = Vector3::zeros();
+        let mut rho_s = Vector3::zeros();
+        let mut k_rot = Matrix3::zeros();
+        for i in 0..4 {
+            let (ui, r, s) = (u[i], self.rotors[i], ROTOR_SPIN[i]);
+            let t = kf * ui * ui;
+            thrust += t;
+            moment_u += t * (r.cross(&ez) - s * km * ez);
+            sigma += ui;
+            sigma_s += s * ui;
+            rho += ui * r;
+            rho_s += s * ui * r;
+            let sr = so3::skew(&r);
+            k_rot -= ui * (sr * proj * sr);
+        }
+        Wrench {
+            u: [u[0], u[1], u[2], u[3]],
+            thrust,
+            moment_u,
+            a_fv: -cd * sigma * proj,
+            a_fw: cd * proj * so3::skew(&rho),
+            a_mv: -cd * so3::skew(&rho) * proj - mu * sigma_s * proj,
+            a_mw: -cd * k_rot + mu * proj * so3::skew(&rho_s),
+        }
+    }
+
+    /// `(q', v', ω')` at reduced stage state `z = (q, v, ω)`.
+    #[inline]
+    fn reduced_derivative(&self, wr: &Wrench, z: &Reduced) -> Reduced {
+        let q = z.fixed_rows::<4>(0).into_owned();
+        let v = z.fixed_rows::<3>(4).into_owned();
+        let w = z.fixed_rows::<3>(7).into_owned();
+        let r = so3::rotation(&q);
+        let vb = r.transpose() * v;
+        let f = Vector3::new(0.0, 0.0, wr.thrust) + wr.a_fv * vb + wr.a_fw * w;
+        let m = wr.moment_u + wr.a_mv * vb + wr.a_mw * w;
+        let dv = Vector3::new(0.0, 0.0, -self.params.gravity) + self.inv_mass * (r * f);
+        let jw = self.inertia.component_mul(&w);
+        let dw = self.inv_inertia.component_mul(&(m - w.cross(&jw)));
+        let dq = 0.5 * (so3::xi(&q) * w);
+        let mut k = Reduced::zeros();
+        k.fixed_rows_mut::<4>(0).copy_from(&dq);
+        k.fixed_rows_mut::<3>(4).copy_from(&dv);
+        k.fixed_rows_mut::<3>(7).copy_from(&dw);
+        k
+    }
+
+    /// `(q', v', ω')` and its Jacobian with respect to `z` (10 × 10) and `u`
+    /// (10 × 4) at reduced stage state `z`.
+    #[inline]
+    fn reduced_derivative_jac(
+        &self,
+        wr: &Wrench,
+        z: &Reduced,
+        a: &mut SMatrix<f64, 10, 10>,
+        b: &mut SMatrix<f64, 6, 4>,
+    ) -> Reduced {
+        let p = &self.params;
+        let q = z.fixed_rows::<4>(0).into_owned();
+        let v = z.fixed_rows::<3>(4).into_owned();
+        let w = z.fixed_rows::<3>(7).into_owned();
+        let r = so3::rotation(&q);
+        let rt = r.transpose();
+        let vb = rt * v;
+        let f = Vector3::new(0.0, 0.0, wr.thrust) + wr.a_fv * vb + wr.a_fw * w;
+        let m = wr.moment_u + wr.a_mv * vb + wr.a_mw * w;
+        let dv = Vector3::new(0.0, 0.0, -p.gravity) + self.inv_mass * (r * f);
+        let jw = self.inertia.component_mul(&w);
+        let dw = self.inv_inertia.component_mul(&(m - w.cross(&jw)));
+        let xi = so3::xi(&q);
+        let dq = 0.5 * (xi * w);
+
+        // q' rows.
+        a.fixed_view_mut::<4, 4>(0, 0)
+            .copy_from(&(0.5 * so3::omega_right(&w)));
+        a.fixed_view_mut::<4, 3>(0, 4).fill(0.0);
+        a.fixed_view_mut::<4, 3>(0, 7).copy_from(&(0.5 * xi));
+
+        // v' rows.
+        let dvb_dq: Matrix3x4<f64> = so3::d_rotate_transpose_dq(&q, &v);
+        let ra_fv = r * wr.a_fv;
+        let dvq = self.inv_mass * (so3::d_rotate_dq(&q, &f) + ra_fv * dvb_dq);
+        a.fixed_view_mut::<3, 4>(4, 0).copy_from(&dvq);
+        a.fixed_view_mut::<3, 3>(4, 4)
+            .copy_from(&(self.inv_mass * (ra_fv * rt)));
+        a.fixed_view_mut::<3, 3>(4, 7)
+            .copy_from(&(self.inv_mass * (r * wr.a_fw)));
+
+        // ω' rows.
+        let jinv = Matrix3::from_diagonal(&self.inv_inertia);
+        let ja_mv = jinv * wr.a_mv;
+        a.fixed_view_mut::<3, 4>(7, 0).copy_from(&(ja_mv * dvb_dq));
+        a.fixed_view_mut::<3, 3>(7, 4).copy_from(&(ja_mv * rt));
+        let gyro = so3::skew(&w) * Matrix3::from_diagonal(&self.inertia) - so3::skew(&jw);
+        a.fixed_view_mut::<3, 3>(7, 7)
+            .copy_from(&(jinv * (wr.a_mw - gyro)));
+
+        // Control columns (rows v', ω').
+        let (cd, mu, km, kf) = (
+            p.rotor_drag_coefficient,
+            p.rolling_moment_coefficient,
+            p.moment_constant,
+            p.thrust_coefficient,
+        );
+        let ez = Vector3::z();
+        for (i, (&ri, &s)) in self.rotors.iter().zip(&ROTOR_SPIN).enumerate() {
+            let ai = vb + w.cross(&ri);
+            let pai = Vector3::new(ai[0], ai[1], 0.0);
+            let two_kf_u = 2.0 * kf * wr.u[i];
+            let df = two_kf_u * ez - cd * pai;
+            let dm = two_kf_u * (ri.cross(&ez) - s * km * ez) - cd * ri.cross(&pai) - mu * s * pai;
+            b.fixed_view_mut::<3, 1>(0, i)
+                .copy_from(&(self.inv_mass * (r * df)));
+            b.fixed_view_mut::<3, 1>(3, i)
+                .copy_from(&self.inv_inertia.component_mul(&dm));
+        }
+
+        let mut k = Reduced::zeros();
+        k.fixed_rows_mut::<4>(0).copy_from(&dq);
+        k.fixed_rows_mut::<3>(4).copy_from(&dv);
+        k.fixed_rows_mut::<3>(7).copy_from(&dw);
+        k
+    }
+
+    /// `K = A S + [0 | B]` for one stage.
+    #[inline]
+    fn stage_sensitivity(a: &SMatrix<f64, 10, 10>, b: &SMatrix<f64, 6, 4>, s: &Sens) -> Sens {
+        let mut k = a * s;
+        let mut kb = k.fixed_view_mut::<6, 4>(4, 9);
+        kb += b;
+        k
+    }
+
+    /// Renormalise the quaternion of an RK4 result; returns the state and the
+    /// pre-normalisation norm (or `None` if the fallback was used).
+    #[inline]
+    fn finish(x: &mut State, fallback_q: &Vector4<f64>) -> Option<f64> {
+        let q = orientation_wxyz(x);
+        let n = q.norm();
+        if n > 1e-150 && n.is_finite() {
+            x.fixed_rows_mut::<4>(index::ORIENTATION)
+                .copy_from(&(q / n));
+            Some(n)
+        } else if let Some(qn) = so3::normalize(&q) {
+            x.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&qn);
+            None
+        } else {
+            x.fixed_rows_mut::<4>(index::ORIENTATION)
+                .copy_from(fallback_q);
+            None
+        }
+    }
+}
+
+impl Dynamics<13, 12, 4> for Quadrotor {
+    fn dt(&self) -> f64 {
+        self.params.dt
+    }
+
+    fn step(&self, x: &State, u: &Control) -> State {
+        let x0 = self.sanitize(x);
+        let wr = self.wrench(&self.clamp_control(u));
+        let h = self.params.dt;
+        let z0 = x0.fixed_rows::<10>(index::ORIENTATION).into_owned();
+        let v0 = velocity(&x0);
+        let k1 = self.reduced_derivative(&wr, &z0);
+        let z2 = z0 + 0.5 * h * k1;
+        let k2 = self.reduced_derivative(&wr, &z2);
+        let z3 = z0 + 0.5 * h * k2;
+        let k3 = self.reduced_derivative(&wr, &z3);
+        let z4 = z0 + h * k3;
+        let k4 = self.reduced_derivative(&wr, &z4);
+        let vel = |z: &Reduced| z.fixed_rows::<3>(4).into_owned();
+        let dp = v0 + 2.0 * vel(&z2) + 2.0 * vel(&z3) + vel(&z4);
+        let mut out = State::zeros();
+        out.fixed_rows_mut::<3>(0)
+            .copy_from(&(position(&x0) + (h / 6.0) * dp));
+        out.fixed_rows_mut::<10>(3)
+            .copy_from(&(z0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)));
+        Self::finish(&mut out, &orientation_wxyz(&x0));
+        out
+    }
+
+    fn step_with_jacobians(
+        &self,
+        x: &State,
+        u: &Control,
+        fx: &mut SMatrix<f64, 12, 12>,
+        fu: &mut SMatrix<f64, 12, 4>,
+    ) -> State {
+        let x0 = self.sanitize(x);
+        let wr = self.wrench(&self.clamp_control(u));
+        let h = self.params.dt;
+        let z0 = x0.fixed_rows::<10>(index::ORIENTATION).into_owned();
+        let q0 = orientation_wxyz(&x0);
+
+        // Initial sensitivities to [dθ, dv, dω, du].
+        let mut s0 = Sens::zeros();
+        s0.fixed_view_mut::<4, 3>(0, 0)
+            .copy_from(&(0.5 * so3::xi(&q0)));
+        for i in 0..3 {
+            s0[(4 + i, 3 + i)] = 1.0;
+            s0[(7 + i, 6 + i)] = 1.0;
+        }
+
+        let mut a = SMatrix::<f64, 10, 10>::zeros();
+        let mut b = SMatrix::<f64, 6, 4>::zeros();
+
+        let k1 = self.reduced_derivative_jac(&wr, &z0, &mut a, &mut b);
+        let dk1 = Self::stage_sensitivity(&a, &b, &s0);
+        let z2 = z0 + 0.5 * h * k1;
+        let s2 = s0 + (0.5 * h) * dk1;
+        let k2 = self.reduced_derivative_jac(&wr, &z2, &mut a, &mut b);
+        let dk2 = Self::stage_sensitivity(&a, &b, &s2);
+        let z3 = z0 + 0.5 * h * k2;
+        let s3 = s0 + (0.5 * h) * dk2;
+        let k3 = self.reduced_derivative_jac(&wr, &z3, &mut a, &mut b);
+        let dk3 = Self::stage_sensitivity(&a, &b, &s3);
+        let z4 = z0 + h * k3;
+        let s4 = s0 + h * dk3;
+        let k4 = self.reduced_derivative_jac(&wr, &z4, &mut a, &mut b);
+        let dk4 = Self::stage_sensitivity(&a, &b, &s4);
+
+        let vel = |z: &Reduced| z.fixed_rows::<3>(4).into_owned();
+        let dp = vel(&z0) + 2.0 * vel(&z2) + 2.0 * vel(&z3) + vel(&z4);
+        let mut out = State::zeros();
+        out.fixed_rows_mut::<3>(0)
+            .copy_from(&(position(&x0) + (h / 6.0) * dp));
+        out.fixed_rows_mut::<10>(3)
+            .copy_from(&(z0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)));
+        let norm = Self::finish(&mut out, &q0);
+
+        let s_end = s0 + (h / 6.0) * (dk1 + 2.0 * dk2 + 2.0 * dk3 + dk4);
+        let sp = (h / 6.0)
+            * (s0.fixed_rows::<3>(4)
+                + 2.0 * s2.fixed_rows::<3>(4)
+                + 2.0 * s3.fixed_rows::<3>(4)
+                + s4.fixed_rows::<3>(4));
+        // Output rotation block: dθ₊ = (2/|q̃|) Im(q₊* ⊗ dq̃).
+        let g = match norm {
+            Some(n) => (2.0 / n) * so3::im_conj_left(&orientation_wxyz(&out)),
+            None => Matrix3x4::zeros(),
+        };
+        let sq = g * s_end.fixed_rows::<4>(0);
+
+        fx.fill(0.0);
+        for i in 0..3 {
+            fx[(i, i)] = 1.0;
+        }
+        fx.fixed_view_mut::<3, 9>(0, 3)
+            .copy_from(&sp.fixed_columns::<9>(0));
+        fx.fixed_view_mut::<3, 9>(3, 3)
+            .copy_from(&sq.fixed_columns::<9>(0));
+        fx.fixed_view_mut::<6, 9>(6, 3)
+            .copy_from(&s_end.fixed_view::<6, 9>(4, 0));
+        fu.fixed_view_mut::<3, 4>(0, 0)
+            .copy_from(&sp.fixed_columns::<4>(9));
+        fu.fixed_view_mut::<3, 4>(3, 0)
+            .copy_from(&sq.fixed_columns::<4>(9));
+        fu.fixed_view_mut::<6, 4>(6, 0)
+            .copy_from(&s_end.fixed_view::<6, 4>(4, 9));
+        out
+    }
+
+    fn integrate(&self, x: &State, dx: &Tangent) -> State {
+        let mut out = *x;
+        for (s, t) in [
+            (index::POSITION, index::TANGENT_POSITION),
+            (index::VELOCITY, index::TANGENT_VELOCITY),
+            (index::ANGULAR_VELOCITY, index::TANGENT_ANGULAR_VELOCITY),
+        ] {
+            for i in 0..3 {
+                out[s + i] += dx[t + i];
+            }
+        }
+        let dtheta = dx.fixed_rows::<3>(index::TANGENT_ROTATION).into_owned();
+        let q = so3::mul(&orientation_wxyz(x), &so3::exp_rotation(&dtheta));
+        let q = so3::normalize(&q).unwrap_or(q);
+        out.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&q);
+        out
+    }
+
+    fn difference(&self, x0: &State, x1: &State) -> Tangent {
+        let mut d = Tangent::zeros();
+        for (s, t) in [
+            (index::POSITION, index::TANGENT_POSITION),
+            (index::VELOCITY, index::TANGENT_VELOCITY),
+            (index::ANGULAR_VELOCITY, index::TANGENT_ANGULAR_VELOCITY),
+        ] {
+            for i in 0..3 {
+                d[t + i] = x1[s + i] - x0[s + i];
+            }
+        }
+        let dq = so3::mul(&so3::conj(&orientation_wxyz(x0)), &orientation_wxyz(x1));
+        let dq = so3::normalize(&dq).unwrap_or(dq);
+        d.fixed_rows_mut::<3>(index::TANGENT_ROTATION)
+            .copy_from(&so3::log_rotation(&dq));
+        d
+    }
+
+    fn control_lower(&self) -> Control {
+        Control::repeat(self.params.motor_speed_min)
+    }
+
+    fn control_upper(&self) -> Control {
+        Control::repeat(self.params.motor_speed_max)
+    }
+
+    fn nominal_control(&self) -> Control {
+        self.hover_control()
+    }
+}
