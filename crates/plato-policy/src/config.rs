@@ -1,0 +1,208 @@
+//! Network architecture and training configuration.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PolicyError;
+
+/// Largest accepted hidden-layer width.
+pub const MAX_WIDTH: usize = 4096;
+/// Largest accepted number of hidden layers.
+pub const MAX_HIDDEN_LAYERS: usize = 16;
+/// Largest accepted observation dimension.
+pub const MAX_OBSERVATION_DIM: usize = 1 << 20;
+
+/// Nonlinearity applied after every hidden layer (the output layer is linear).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// `max(z, 0)`, as in the paper. Weights use He initialisation,
+    /// `N(0, 2 / fan_in)`. The derivative at exactly 0 is taken as 0.
+    #[default]
+    Relu,
+    /// `tanh(z)`. Weights use Xavier (Glorot) initialisation,
+    /// `N(0, 2 / (fan_in + fan_out))`.
+    Tanh,
+}
+
+impl Activation {
+    /// Applies the nonlinearity.
+    #[inline(always)]
+    pub fn apply(self, z: f64) -> f64 {
+        match self {
+            Activation::Relu => z.max(0.0),
+            Activation::Tanh => z.tanh(),
+        }
+    }
+
+    /// Derivative expressed through the pre-activation `z` and the
+    /// activation `a = apply(z)`.
+    #[inline(always)]
+    pub fn derivative(self, z: f64, a: f64) -> f64 {
+        match self {
+            Activation::Relu => {
+                if z > 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Activation::Tanh => 1.0 - a * a,
+        }
+    }
+}
+
+/// Architecture of a [`GaussianMlp`](crate::GaussianMlp).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MlpConfig {
+    /// Widths of the hidden layers, input side first. Default `[40, 40]`
+    /// (the paper's network). Each in `1..=4096`, at most 16 layers; an empty
+    /// list gives a linear (affine) policy.
+    pub hidden: Vec<usize>,
+    /// Hidden-layer nonlinearity. Default ReLU.
+    pub activation: Activation,
+    /// Seed of the weight initialisation (ChaCha8). Default 0.
+    pub seed: u64,
+}
+
+impl Default for MlpConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![40, 40],
+            activation: Activation::Relu,
+            seed: 0,
+        }
+    }
+}
+
+impl MlpConfig {
+    /// Checks every field, naming the first bad one.
+    pub fn validate(&self) -> Result<(), PolicyError> {
+        if self.hidden.len() > MAX_HIDDEN_LAYERS {
+            return Err(PolicyError::InvalidConfig {
+                field: "MlpConfig::hidden.len()".into(),
+                value: self.hidden.len().to_string(),
+                expected: "at most 16 hidden layers",
+            });
+        }
+        for (i, &w) in self.hidden.iter().enumerate() {
+            if w == 0 || w > MAX_WIDTH {
+                return Err(PolicyError::InvalidConfig {
+                    field: format!("MlpConfig::hidden[{i}]"),
+                    value: w.to_string(),
+                    expected: "a width in 1..=4096",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Adam and minibatch settings for [`GaussianMlp::fit`](crate::GaussianMlp::fit).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TrainConfig {
+    /// Adam step size, in `(0, 1]`. Default `1e-3`.
+    pub learning_rate: f64,
+    /// Adam first-moment decay, in `[0, 1)`. Default 0.9.
+    pub beta1: f64,
+    /// Adam second-moment decay, in `[0, 1)`. Default 0.999.
+    pub beta2: f64,
+    /// Adam denominator guard, in `(0, 1]`. Default `1e-8`.
+    pub epsilon: f64,
+    /// L2 penalty coefficient on the weights (not the biases), added to the
+    /// gradient as `weight_decay * w` (Caffe's convention, not decoupled
+    /// AdamW). In `[0, 1]`. Default 0.
+    pub weight_decay: f64,
+    /// Minibatch size, in `1..=65536`. Default 64. The last minibatch of an
+    /// epoch holds the remainder.
+    pub batch_size: usize,
+    /// Passes over the dataset per call to `fit`, in `1..=1_000_000`.
+    /// Default 20.
+    pub epochs: usize,
+    /// Seed of the minibatch shuffling (ChaCha8). Default 0.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            learning_rate: 1e-3,
+            beta1: 0.9,
+            beta2: 0.999,
+            epsilon: 1e-8,
+            weight_decay: 0.0,
+            batch_size: 64,
+            epochs: 20,
+            seed: 0,
+        }
+    }
+}
+
+fn check_f64(
+    field: &'static str,
+    value: f64,
+    ok: impl Fn(f64) -> bool,
+    expected: &'static str,
+) -> Result<(), PolicyError> {
+    if value.is_finite() && ok(value) {
+        Ok(())
+    } else {
+        Err(PolicyError::InvalidConfig {
+            field: field.into(),
+            value: value.to_string(),
+            expected,
+        })
+    }
+}
+
+impl TrainConfig {
+    /// Checks every field, naming the first bad one and its range.
+    pub fn validate(&self) -> Result<(), PolicyError> {
+        check_f64(
+            "TrainConfig::learning_rate",
+            self.learning_rate,
+            |v| v > 0.0 && v <= 1.0,
+            "a value in (0, 1]",
+        )?;
+        check_f64(
+            "TrainConfig::beta1",
+            self.beta1,
+            |v| (0.0..1.0).contains(&v),
+            "a value in [0, 1)",
+        )?;
+        check_f64(
+            "TrainConfig::beta2",
+            self.beta2,
+            |v| (0.0..1.0).contains(&v),
+            "a value in [0, 1)",
+        )?;
+        check_f64(
+            "TrainConfig::epsilon",
+            self.epsilon,
+            |v| v > 0.0 && v <= 1.0,
+            "a value in (0, 1]",
+        )?;
+        check_f64(
+            "TrainConfig::weight_decay",
+            self.weight_decay,
+            |v| (0.0..=1.0).contains(&v),
+            "a value in [0, 1]",
+        )?;
+        if self.batch_size == 0 || self.batch_size > 65536 {
+            return Err(PolicyError::InvalidConfig {
+                field: "TrainConfig::batch_size".into(),
+                value: self.batch_size.to_string(),
+                expected: "a size in 1..=65536",
+            });
+        }
+        if self.epochs == 0 || self.epochs > 1_000_000 {
+            return Err(PolicyError::InvalidConfig {
+                field: "TrainConfig::epochs".into(),
+                value: self.epochs.to_string(),
+                expected: "a count in 1..=1000000",
+            });
+        }
+        Ok(())
+    }
+}

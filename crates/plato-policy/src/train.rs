@@ -1,0 +1,266 @@
+//! Adam training with deterministic minibatches, and the closed-form covariance.
+
+use nalgebra::{DMatrix, SMatrix};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::mlp::{BatchWork, COVARIANCE_EIGEN_FLOOR};
+use crate::{Dataset, GaussianMlp, PolicyError, TrainConfig};
+
+/// What a call to [`GaussianMlp::fit`] did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Epochs run.
+    pub epochs: usize,
+    /// Loss ([`GaussianMlp::loss`]) over the whole dataset before the first
+    /// update (after the normalisation was set on a first fit).
+    pub initial_loss: f64,
+    /// Loss over the whole dataset after the last update.
+    pub final_loss: f64,
+    /// For each epoch, the mean of the per-sample losses as evaluated in its
+    /// minibatches (the weights move during the epoch, so this is a running
+    /// figure, not an exact full-data loss).
+    pub loss_per_epoch: Vec<f64>,
+}
+
+/// Adam optimiser state and preallocated minibatch buffers for one model and
+/// one configuration. [`GaussianMlp::fit`] builds one per call; use it
+/// directly to run epochs one at a time (e.g. for early stopping).
+///
+/// An epoch shuffles the sample indices (ChaCha8 seeded from
+/// [`TrainConfig::seed`] when the trainer is built), walks them in
+/// minibatches of [`TrainConfig::batch_size`] (the last one holds the
+/// remainder) and takes one Adam step per minibatch. No allocation happens
+/// inside an epoch unless the dataset length changed since the previous one
+/// (then the index permutation is rebuilt once).
+#[derive(Debug, Clone)]
+pub struct Trainer<const NU: usize> {
+    config: TrainConfig,
+    work: BatchWork,
+    grad: Vec<f64>,
+    m: Vec<f64>,
+    v: Vec<f64>,
+    /// 1 for weights (decayed), 0 for biases.
+    decay_mask: Vec<f64>,
+    step: i32,
+    perm: Vec<usize>,
+    rng: ChaCha8Rng,
+    epoch: usize,
+    sizes: Vec<usize>,
+}
+
+impl<const NU: usize> Trainer<NU> {
+    /// A trainer for `model` on data like `data`. Sets the model's
+    /// normalisation from `data` if it has none yet.
+    ///
+    /// # Errors
+    /// Invalid `config` ([`PolicyError::InvalidConfig`]), dataset dimension
+    /// mismatch or empty dataset, or a degenerate precision scale.
+    pub fn new(
+        model: &mut GaussianMlp<NU>,
+        data: &Dataset<NU>,
+        config: &TrainConfig,
+    ) -> Result<Self, PolicyError> {
+        config.validate()?;
+        model.check_data(data)?;
+        if !model.is_normalised() {
+            model.fit_normalisation(data)?;
+        }
+        let n_params = model.parameter_count();
+        let mut decay_mask = vec![0.0; n_params];
+        for (l, &off) in model.offsets.iter().enumerate() {
+            let nw = model.sizes[l] * model.sizes[l + 1];
+            decay_mask[off..off + nw].iter_mut().for_each(|v| *v = 1.0);
+        }
+        Ok(Self {
+            config: config.clone(),
+            work: BatchWork::new(&model.sizes, config.batch_size.min(data.len())),
+            grad: vec![0.0; n_params],
+            m: vec![0.0; n_params],
+            v: vec![0.0; n_params],
+            decay_mask,
+            step: 0,
+            perm: (0..data.len()).collect(),
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            epoch: 0,
+            sizes: model.sizes.clone(),
+        })
+    }
+
+    /// Epochs run so far by this trainer.
+    pub fn epochs_run(&self) -> usize {
+        self.epoch
+    }
+
+    /// One pass over `data` in shuffled minibatches with one Adam step per
+    /// minibatch. Returns the mean per-sample loss seen during the epoch.
+    ///
+    /// # Errors
+    /// [`PolicyError::DimensionMismatch`] if `model` or `data` do not match
+    /// the ones the trainer was built for, [`PolicyError::EmptyDataset`],
+    /// and [`PolicyError::Diverged`] if a minibatch loss or gradient became
+    /// non-finite. That minibatch's step is then not applied, so the
+    /// parameters stay finite (the earlier steps of the epoch are kept;
+    /// [`GaussianMlp::fit`] restores the parameters from before the call).
+    pub fn epoch(
+        &mut self,
+        model: &mut GaussianMlp<NU>,
+        data: &Dataset<NU>,
+    ) -> Result<f64, PolicyError> {
+        model.check_data(data)?;
+        if model.parameter_count() != self.grad.len() || model.sizes != self.sizes {
+            return Err(PolicyError::DimensionMismatch {
+                what: "model parameters (trainer built for another model)",
+                expected: self.grad.len(),
+                found: model.parameter_count(),
+            });
+        }
+        let n = data.len();
+        if self.perm.len() != n {
+            self.perm = (0..n).collect();
+        } else {
+            for (i, p) in self.perm.iter_mut().enumerate() {
+                *p = i;
+            }
+        }
+        if self.work.cap < self.config.batch_size.min(n) {
+            self.work = BatchWork::new(&model.sizes, self.config.batch_size.min(n));
+        }
+        self.perm.shuffle(&mut self.rng);
+        let cfg = &self.config;
+        let mut total = 0.0;
+        let mut start = 0;
+        while start < n {
+            let end = (start + cfg.batch_size).min(n);
+            let idx = &self.perm[start..end];
+            self.grad.iter_mut().for_each(|g| *g = 0.0);
+            let scale = 1.0 / idx.len() as f64;
+            let batch_loss =
+                model.batch_pass(data, idx, &mut self.work, Some((&mut self.grad, scale)));
+            if !batch_loss.is_finite() || self.grad.iter().any(|g| !g.is_finite()) {
+                return Err(PolicyError::Diverged { epoch: self.epoch });
+            }
+            total += batch_loss;
+            self.step = self.step.saturating_add(1);
+            let bc1 = 1.0 - cfg.beta1.powi(self.step);
+            let bc2 = 1.0 - cfg.beta2.powi(self.step);
+            let lr = cfg.learning_rate;
+            let (b1, b2, eps, wd) = (cfg.beta1, cfg.beta2, cfg.epsilon, cfg.weight_decay);
+            for ((((p, g), m), v), mask) in model
+                .params
+                .iter_mut()
+                .zip(&self.grad)
+                .zip(&mut self.m)
+                .zip(&mut self.v)
+                .zip(&self.decay_mask)
+            {
+                let g = g + wd * mask * *p;
+                *m = b1 * *m + (1.0 - b1) * g;
+                *v = b2 * *v + (1.0 - b2) * g * g;
+                let mhat = *m / bc1;
+                let vhat = *v / bc2;
+                *p -= lr * mhat / (vhat.sqrt() + eps);
+            }
+            start = end;
+        }
+        if model.params.iter().any(|p| !p.is_finite()) {
+            return Err(PolicyError::Diverged { epoch: self.epoch });
+        }
+        self.epoch += 1;
+        Ok(total / n as f64)
+    }
+}
+
+impl<const NU: usize> GaussianMlp<NU> {
+    /// Trains the mean network on `data` and then sets the covariance in
+    /// closed form ([`covariance_from_precisions`]).
+    ///
+    /// On the first call the normalisation is computed from `data` and
+    /// frozen; later calls warm-start from the current weights and keep it
+    /// (the Adam moments start from zero on each call, as a fresh Caffe
+    /// solver would). See the crate docs for the exact loss.
+    ///
+    /// # Errors
+    /// Invalid `config`, mismatched or empty data, degenerate precisions, or
+    /// [`PolicyError::Diverged`]; on divergence the parameters are restored
+    /// to their values before the call.
+    pub fn fit(
+        &mut self,
+        data: &Dataset<NU>,
+        config: &TrainConfig,
+    ) -> Result<TrainReport, PolicyError> {
+        config.validate()?;
+        self.check_data(data)?;
+        let covariance = covariance_from_precisions(data)?;
+        let mut trainer = Trainer::new(self, data, config)?;
+        let backup = self.params.clone();
+        let initial_loss = self.loss(data)?;
+        let mut loss_per_epoch = Vec::with_capacity(config.epochs);
+        for _ in 0..config.epochs {
+            match trainer.epoch(self, data) {
+                Ok(l) => loss_per_epoch.push(l),
+                Err(e) => {
+                    self.params.copy_from_slice(&backup);
+                    return Err(e);
+                }
+            }
+        }
+        let final_loss = self.loss(data)?;
+        if !final_loss.is_finite() {
+            self.params.copy_from_slice(&backup);
+            return Err(PolicyError::Diverged {
+                epoch: config.epochs.saturating_sub(1),
+            });
+        }
+        self.covariance = covariance;
+        Ok(TrainReport {
+            epochs: config.epochs,
+            initial_loss,
+            final_loss,
+            loss_per_epoch,
+        })
+    }
+}
+
+/// The learner's closed-form covariance `Σ_θ = P̄⁻¹`, `P̄ = (1/N) Σ_i P_i`
+/// (raw units: the inverse of 1/(rad/s)² is (rad/s)²).
+///
+/// `P̄` is inverted through its symmetric eigendecomposition with every
+/// eigenvalue raised to at least `COVARIANCE_EIGEN_FLOOR · λ_max` (1e-9 of
+/// the largest), so a singular average (a control direction no sample
+/// supervises) yields a large finite variance instead of a failure.
+///
+/// # Errors
+/// [`PolicyError::EmptyDataset`], or [`PolicyError::DegeneratePrecision`] if
+/// `P̄` has no positive eigenvalue.
+pub fn covariance_from_precisions<const NU: usize>(
+    data: &Dataset<NU>,
+) -> Result<SMatrix<f64, NU, NU>, PolicyError> {
+    let pbar = data.mean_precision()?;
+    let dm = DMatrix::from_column_slice(NU, NU, pbar.as_slice());
+    let eig = dm.symmetric_eigen();
+    let lmax = eig
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !(lmax.is_finite() && lmax > 0.0) {
+        return Err(PolicyError::DegeneratePrecision);
+    }
+    let floor = COVARIANCE_EIGEN_FLOOR * lmax;
+    let mut cov = SMatrix::<f64, NU, NU>::zeros();
+    for (k, &lam) in eig.eigenvalues.iter().enumerate() {
+        let inv = 1.0 / lam.max(floor);
+        let v = eig.eigenvectors.column(k);
+        for j in 0..NU {
+            for i in 0..NU {
+                cov[(i, j)] += inv * v[i] * v[j];
+            }
+        }
+    }
+    // Exact symmetry.
+    let cov = (cov + cov.transpose()) * 0.5;
+    Ok(cov)
+}
