@@ -1,0 +1,852 @@
+//! The max-entropy iLQG solver.
+
+use std::time::Instant;
+
+use nalgebra::{SMatrix, SVector};
+use plato_dynamics::Dynamics;
+use serde::{Deserialize, Serialize};
+
+use crate::boxqp::box_qp;
+use crate::config::{IlqgConfig, RegularisationKind};
+use crate::controller::LinearGaussianController;
+use crate::cost::{Cost, StageExpansion, TerminalExpansion};
+use crate::error::IlqgError;
+use crate::prior::{KlPrior, gaussian_kl, prior_penalty_expansion, spd_inverse};
+
+/// Why a solve stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// Not finished yet (stepwise use through [`Ilqg::iterate`]).
+    Running,
+    /// An accepted step improved the objective by less than the cost
+    /// tolerance.
+    CostTolerance,
+    /// The feed-forward step fell below the gradient tolerance.
+    GradientTolerance,
+    /// The backward pass predicted less improvement than the cost tolerance.
+    NoExpectedImprovement,
+    /// `max_iterations` reached.
+    MaxIterations,
+    /// The wall-time budget ran out.
+    TimeBudget,
+    /// The regularisation exceeded its maximum (factorisation or line search
+    /// kept failing); the best plan found is kept.
+    RegularisationLimit,
+    /// Non-finite derivatives along the plan (the solve returned an error;
+    /// the plan itself is the last finite one).
+    NumericalFailure,
+}
+
+impl Termination {
+    /// Whether this is one of the three convergence criteria.
+    pub fn is_converged(self) -> bool {
+        matches!(
+            self,
+            Termination::CostTolerance
+                | Termination::GradientTolerance
+                | Termination::NoExpectedImprovement
+        )
+    }
+}
+
+/// Statistics of a solve (copied into every [`MpcStep`](crate::MpcStep)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SolveStats {
+    /// Iterations run (each: one backward pass and one line search).
+    pub iterations: usize,
+    /// Objective of the final plan: task cost plus the prior penalties
+    /// `λ/2 Σ_t (u_t − μ_p)ᵀ Σ_p⁻¹ (u_t − μ_p)`.
+    pub cost: f64,
+    /// Task cost `Σ l_t + l_f` of the final plan (without prior penalties).
+    pub task_cost: f64,
+    /// Objective of the initial rollout.
+    pub initial_cost: f64,
+    /// Decrease predicted by the last backward pass for the last step tried.
+    pub expected_improvement: f64,
+    /// Actual decrease of the objective in the last iteration (0 if its line
+    /// search failed).
+    pub actual_improvement: f64,
+    /// Last accepted line-search step (0 if the last line search failed).
+    pub step: f64,
+    /// Regularisation `μ` at the end.
+    pub regularisation: f64,
+    /// Backward passes abandoned because `Quu` (or its free block) was not
+    /// positive definite.
+    pub cholesky_failures: usize,
+    /// Line searches in which no step was accepted.
+    pub line_search_failures: usize,
+    /// Line-search trials rejected because they produced non-finite values.
+    pub non_finite_trials: usize,
+    /// Projected-Newton iterations of the box QPs in the last backward pass.
+    pub box_qp_iterations: usize,
+    /// Control dimensions clamped by the box QPs in the last backward pass.
+    pub clamped: usize,
+    /// Normalised feed-forward size `mean_t max_i |k_t,i| / (|u_t,i| + 1)` of
+    /// the last backward pass.
+    pub gradient: f64,
+    /// `Σ_t KL(π_t ‖ p_t)` over the knots with a prior, in nats.
+    pub kl: f64,
+    /// Whether a convergence criterion was met.
+    pub converged: bool,
+    /// Why the solve stopped.
+    pub termination: Termination,
+}
+
+impl SolveStats {
+    fn new() -> Self {
+        Self {
+            iterations: 0,
+            cost: f64::INFINITY,
+            task_cost: f64::INFINITY,
+            initial_cost: f64::INFINITY,
+            expected_improvement: 0.0,
+            actual_improvement: 0.0,
+            step: 0.0,
+            regularisation: 0.0,
+            cholesky_failures: 0,
+            line_search_failures: 0,
+            non_finite_trials: 0,
+            box_qp_iterations: 0,
+            clamped: 0,
+            gradient: f64::INFINITY,
+            kl: 0.0,
+            converged: false,
+            termination: Termination::Running,
+        }
+    }
+}
+
+/// What one [`Ilqg::iterate`] call did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationReport {
+    /// Objective after the iteration.
+    pub cost: f64,
+    /// Predicted decrease for the step tried last.
+    pub expected_improvement: f64,
+    /// Actual decrease (0 if no step was accepted).
+    pub actual_improvement: f64,
+    /// Accepted step (0 if none).
+    pub step: f64,
+    /// Regularisation after the iteration.
+    pub regularisation: f64,
+    /// `Some` once the solve has stopped.
+    pub termination: Option<Termination>,
+}
+
+/// A locally optimal plan and its linear-Gaussian controller
+/// `u_t ~ N(controls[t] + gains[t] (x ⊖ states[t]), covariances[t])`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution<const NX: usize, const NDX: usize, const NU: usize> {
+    /// Nominal states `x̄_0 .. x̄_T` (`T + 1`).
+    pub states: Vec<SVector<f64, NX>>,
+    /// Nominal controls `ū_0 .. ū_{T−1}` (`T`), inside the control box.
+    pub controls: Vec<SVector<f64, NU>>,
+    /// Feedback gains `K_t` (`NU × NDX`) of the last backward pass; rows of
+    /// clamped controls are zero.
+    pub gains: Vec<SMatrix<f64, NU, NDX>>,
+    /// Feed-forward steps `k_t` of the last backward pass (the search
+    /// direction that produced the final plan).
+    pub feedforward: Vec<SVector<f64, NU>>,
+    /// Controller covariances `Σ_t = (α + λ_t) Q̃uu,t⁻¹` (squared control
+    /// units).
+    pub covariances: Vec<SMatrix<f64, NU, NU>>,
+    /// Control dimensions clamped by the box QP at each knot.
+    pub clamped: Vec<[bool; NU]>,
+    /// Statistics.
+    pub stats: SolveStats,
+}
+
+impl<const NX: usize, const NDX: usize, const NU: usize> Solution<NX, NDX, NU> {
+    pub(crate) fn new(horizon: usize) -> Self {
+        Self {
+            states: vec![SVector::zeros(); horizon + 1],
+            controls: vec![SVector::zeros(); horizon],
+            gains: vec![SMatrix::zeros(); horizon],
+            feedforward: vec![SVector::zeros(); horizon],
+            covariances: vec![SMatrix::zeros(); horizon],
+            clamped: vec![[false; NU]; horizon],
+            stats: SolveStats::new(),
+        }
+    }
+
+    /// Number of control knots `T`.
+    pub fn horizon(&self) -> usize {
+        self.controls.len()
+    }
+
+    /// Copies `other` (same horizon) into `self` without allocating.
+    pub(crate) fn copy_from(&mut self, other: &Self) {
+        self.states.copy_from_slice(&other.states);
+        self.controls.copy_from_slice(&other.controls);
+        self.gains.copy_from_slice(&other.gains);
+        self.feedforward.copy_from_slice(&other.feedforward);
+        self.covariances.copy_from_slice(&other.covariances);
+        self.clamped.copy_from_slice(&other.clamped);
+        self.stats = other.stats;
+    }
+
+    /// Controller mean `ū_t + K_t (x ⊖ x̄_t)` at knot `t` (not clamped).
+    /// `t` is clamped to `T − 1`.
+    pub fn mean<D>(&self, dynamics: &D, t: usize, x: &SVector<f64, NX>) -> SVector<f64, NU>
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+    {
+        let t = t.min(self.controls.len().saturating_sub(1));
+        self.controls[t] + self.gains[t] * dynamics.difference(&self.states[t], x)
+    }
+
+    /// A copy of the plan as a [`LinearGaussianController`].
+    pub fn controller(&self) -> LinearGaussianController<NX, NDX, NU> {
+        LinearGaussianController::from_solution(self)
+    }
+}
+
+/// Max-entropy iLQG (iterative LQR with Gauss–Newton expansions) with box
+/// control limits and a KL prior; see the crate docs for the objective.
+///
+/// All buffers are allocated in [`Ilqg::new`] for a fixed horizon; solves do
+/// not allocate.
+#[derive(Debug, Clone)]
+pub struct Ilqg<const NX: usize, const NDX: usize, const NU: usize> {
+    config: IlqgConfig,
+    horizon: usize,
+    pub(crate) sol: Solution<NX, NDX, NU>,
+    // Derivatives along the nominal plan.
+    fx: Vec<SMatrix<f64, NDX, NDX>>,
+    fu: Vec<SMatrix<f64, NDX, NU>>,
+    exp: Vec<StageExpansion<NDX, NU>>,
+    term: TerminalExpansion<NDX>,
+    // Line-search trial (swapped with the nominal on acceptance).
+    t_states: Vec<SVector<f64, NX>>,
+    t_controls: Vec<SVector<f64, NU>>,
+    t_fx: Vec<SMatrix<f64, NDX, NDX>>,
+    t_fu: Vec<SMatrix<f64, NDX, NU>>,
+    t_exp: Vec<StageExpansion<NDX, NU>>,
+    t_term: TerminalExpansion<NDX>,
+    // Backward-pass output (swapped into the solution on success).
+    b_gains: Vec<SMatrix<f64, NU, NDX>>,
+    b_ff: Vec<SVector<f64, NU>>,
+    b_clamped: Vec<[bool; NU]>,
+    b_quu: Vec<SMatrix<f64, NU, NU>>,
+    b_quu_reg: Vec<SMatrix<f64, NU, NU>>,
+    quu: Vec<SMatrix<f64, NU, NU>>,
+    quu_reg: Vec<SMatrix<f64, NU, NU>>,
+    has_backward: bool,
+    // Scalars of the current solve.
+    x0: SVector<f64, NX>,
+    lambda: f64,
+    cost: f64,
+    task_cost: f64,
+    t_task_cost: f64,
+    reg: f64,
+    dv1: f64,
+    dv2: f64,
+    started: Option<Instant>,
+    pub(crate) budget_override: Option<usize>,
+    pub(crate) reg_override: Option<f64>,
+}
+
+enum Backward {
+    Ok,
+    Indefinite(usize),
+    NonFinite(usize),
+}
+
+impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
+    /// Solver for `horizon >= 1` control knots (`horizon + 1` states).
+    pub fn new(horizon: usize, config: IlqgConfig) -> Result<Self, IlqgError> {
+        if horizon == 0 {
+            return Err(IlqgError::InvalidParameter {
+                field: "horizon",
+                value: 0.0,
+                allowed: ">= 1",
+            });
+        }
+        config.validate()?;
+        let t = horizon;
+        Ok(Self {
+            config,
+            horizon,
+            sol: Solution::new(t),
+            fx: vec![SMatrix::zeros(); t],
+            fu: vec![SMatrix::zeros(); t],
+            exp: vec![StageExpansion::zeros(); t],
+            term: TerminalExpansion::zeros(),
+            t_states: vec![SVector::zeros(); t + 1],
+            t_controls: vec![SVector::zeros(); t],
+            t_fx: vec![SMatrix::zeros(); t],
+            t_fu: vec![SMatrix::zeros(); t],
+            t_exp: vec![StageExpansion::zeros(); t],
+            t_term: TerminalExpansion::zeros(),
+            b_gains: vec![SMatrix::zeros(); t],
+            b_ff: vec![SVector::zeros(); t],
+            b_clamped: vec![[false; NU]; t],
+            b_quu: vec![SMatrix::zeros(); t],
+            b_quu_reg: vec![SMatrix::zeros(); t],
+            quu: vec![SMatrix::zeros(); t],
+            quu_reg: vec![SMatrix::zeros(); t],
+            has_backward: false,
+            x0: SVector::zeros(),
+            lambda: 0.0,
+            cost: f64::INFINITY,
+            task_cost: f64::INFINITY,
+            t_task_cost: f64::INFINITY,
+            reg: 0.0,
+            dv1: 0.0,
+            dv2: 0.0,
+            started: None,
+            budget_override: None,
+            reg_override: None,
+        })
+    }
+
+    /// Number of control knots `T`.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &IlqgConfig {
+        &self.config
+    }
+
+    /// Replaces the configuration (validated).
+    pub fn set_config(&mut self, config: IlqgConfig) -> Result<(), IlqgError> {
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// The current plan (the last solution, or the plan being improved in
+    /// stepwise use). Covariances and `stats.kl` are updated by
+    /// [`finish`](Self::finish) (which [`solve`](Self::solve) calls).
+    pub fn solution(&self) -> &Solution<NX, NDX, NU> {
+        &self.sol
+    }
+
+    /// Solves from `x0`, starting from `initial_controls` (length `T`,
+    /// clamped into the box) or, if `None`, from the dynamics' nominal
+    /// control at every knot. `lambda >= 0` weights the KL prior.
+    ///
+    /// Returns the plan, its controller and statistics. Errors: invalid
+    /// arguments, a non-finite initial rollout, a backward pass that fails in
+    /// the first iteration even at the largest regularisation, or non-finite
+    /// derivatives. Hitting the iteration, time or regularisation limit is
+    /// not an error (see [`SolveStats::termination`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve<D, C, P>(
+        &mut self,
+        dynamics: &D,
+        cost: &C,
+        prior: &P,
+        lambda: f64,
+        x0: &SVector<f64, NX>,
+        initial_controls: Option<&[SVector<f64, NU>]>,
+    ) -> Result<&Solution<NX, NDX, NU>, IlqgError>
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        self.start(dynamics, cost, prior, lambda, x0, initial_controls)?;
+        self.run(dynamics, cost, prior)?;
+        Ok(&self.sol)
+    }
+
+    /// Iterates until a termination criterion, then [`finish`](Self::finish)es.
+    pub(crate) fn run<D, C, P>(
+        &mut self,
+        dynamics: &D,
+        cost: &C,
+        prior: &P,
+    ) -> Result<(), IlqgError>
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        while self.sol.stats.termination == Termination::Running {
+            self.iterate(dynamics, cost, prior)?;
+        }
+        self.finish(dynamics, prior)
+    }
+
+    fn check_start_args(&self, lambda: f64, x0: &SVector<f64, NX>) -> Result<(), IlqgError> {
+        crate::error::check_range("lambda", lambda, lambda >= 0.0, ">= 0 and finite")?;
+        if !x0.iter().all(|v| v.is_finite()) {
+            return Err(IlqgError::NonFiniteInitialState);
+        }
+        Ok(())
+    }
+
+    /// Stepwise use: sets up a solve (validates the arguments and rolls out
+    /// the initial controls, see [`solve`](Self::solve)) and returns the
+    /// initial objective. Then call [`iterate`](Self::iterate) with the same
+    /// dynamics, cost and prior, and [`finish`](Self::finish).
+    #[allow(clippy::too_many_arguments)]
+    pub fn start<D, C, P>(
+        &mut self,
+        dynamics: &D,
+        cost: &C,
+        prior: &P,
+        lambda: f64,
+        x0: &SVector<f64, NX>,
+        initial_controls: Option<&[SVector<f64, NU>]>,
+    ) -> Result<f64, IlqgError>
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        self.check_start_args(lambda, x0)?;
+        if let Some(us) = initial_controls {
+            if us.len() != self.horizon {
+                return Err(IlqgError::LengthMismatch {
+                    field: "initial_controls",
+                    expected: self.horizon,
+                    got: us.len(),
+                });
+            }
+            if let Some(t) = us.iter().position(|u| !u.iter().all(|v| v.is_finite())) {
+                return Err(IlqgError::NonFinite {
+                    stage: "initial controls",
+                    knot: t,
+                });
+            }
+            self.sol.controls.copy_from_slice(us);
+        } else {
+            let nominal = dynamics.nominal_control();
+            self.sol.controls.fill(nominal);
+        }
+        for u in self.sol.controls.iter_mut() {
+            *u = dynamics.clamp_control(u);
+        }
+        self.sol.gains.fill(SMatrix::zeros());
+        self.sol.feedforward.fill(SVector::zeros());
+        self.start_from_plan(dynamics, cost, prior, lambda, x0)
+    }
+
+    /// Starts from the plan held in `self.sol` (controls, states, gains):
+    /// the initial rollout is `u_t = ū_t + K_t (x_t ⊖ x̄_t)`, clamped.
+    pub(crate) fn start_from_plan<D, C, P>(
+        &mut self,
+        dynamics: &D,
+        cost: &C,
+        prior: &P,
+        lambda: f64,
+        x0: &SVector<f64, NX>,
+    ) -> Result<f64, IlqgError>
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        self.check_start_args(lambda, x0)?;
+        self.started = None;
+        self.x0 = *x0;
+        self.lambda = lambda;
+        self.has_backward = false;
+        let (total, bad) = self.forward(dynamics, cost, prior, 0.0);
+        if let Some(knot) = bad {
+            self.sol.stats = SolveStats::new();
+            return Err(IlqgError::NonFinite {
+                stage: "initial rollout",
+                knot,
+            });
+        }
+        self.accept_trial(total);
+        self.reg = self
+            .reg_override
+            .unwrap_or(self.config.regularisation.initial);
+        let mut stats = SolveStats::new();
+        stats.initial_cost = total;
+        stats.cost = total;
+        stats.task_cost = self.task_cost;
+        stats.regularisation = self.reg;
+        self.sol.stats = stats;
+        self.started = Some(Instant::now());
+        Ok(total)
+    }
+
+    fn accept_trial(&mut self, total: f64) {
+        std::mem::swap(&mut self.sol.states, &mut self.t_states);
+        std::mem::swap(&mut self.sol.controls, &mut self.t_controls);
+        std::mem::swap(&mut self.fx, &mut self.t_fx);
+        std::mem::swap(&mut self.fu, &mut self.t_fu);
+        std::mem::swap(&mut self.exp, &mut self.t_exp);
+        std::mem::swap(&mut self.term, &mut self.t_term);
+        self.cost = total;
+        self.task_cost = self.t_task_cost;
+    }
+
+    fn max_iterations(&self) -> usize {
+        self.budget_override.unwrap_or(self.config.max_iterations)
+    }
+
+    fn increase_reg(&mut self) -> bool {
+        let r = &self.config.regularisation;
+        self.reg = (self.reg * r.factor).max(r.min);
+        self.reg <= r.max
+    }
+
+    fn decrease_reg(&mut self) {
+        let r = &self.config.regularisation;
+        self.reg /= r.factor;
+        if self.reg < r.min {
+            self.reg = 0.0;
+        }
+    }
+
+    fn stop(&mut self, why: Termination) {
+        self.sol.stats.termination = why;
+        self.sol.stats.converged = why.is_converged();
+    }
+
+    fn report(&self) -> IterationReport {
+        let s = &self.sol.stats;
+        IterationReport {
+            cost: self.cost,
+            expected_improvement: s.expected_improvement,
+            actual_improvement: s.actual_improvement,
+            step: s.step,
+            regularisation: self.reg,
+            termination: (s.termination != Termination::Running).then_some(s.termination),
+        }
+    }
+
+    /// One iteration: backward pass (retried with more regularisation while
+    /// `Quu` is not positive definite), convergence tests, then the
+    /// backtracking line search. After the solve has stopped it does
+    /// nothing and returns the final report.
+    pub fn iterate<D, C, P>(
+        &mut self,
+        dynamics: &D,
+        cost: &C,
+        prior: &P,
+    ) -> Result<IterationReport, IlqgError>
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        let Some(started) = self.started else {
+            return Err(IlqgError::NotStarted);
+        };
+        if self.sol.stats.termination != Termination::Running {
+            return Ok(self.report());
+        }
+        // Backward pass, raising the regularisation until it factors.
+        loop {
+            match self.backward(dynamics) {
+                Backward::Ok => break,
+                Backward::NonFinite(knot) => {
+                    self.stop(Termination::NumericalFailure);
+                    return Err(IlqgError::NonFinite {
+                        stage: "backward pass",
+                        knot,
+                    });
+                }
+                Backward::Indefinite(knot) => {
+                    self.sol.stats.cholesky_failures += 1;
+                    if !self.increase_reg() {
+                        self.reg = self.config.regularisation.max;
+                        self.sol.stats.regularisation = self.reg;
+                        if !self.has_backward {
+                            self.stop(Termination::RegularisationLimit);
+                            return Err(IlqgError::BackwardPassFailed {
+                                knot,
+                                regularisation: self.reg,
+                            });
+                        }
+                        self.stop(Termination::RegularisationLimit);
+                        return Ok(self.report());
+                    }
+                }
+            }
+        }
+        self.has_backward = true;
+        std::mem::swap(&mut self.sol.gains, &mut self.b_gains);
+        std::mem::swap(&mut self.sol.feedforward, &mut self.b_ff);
+        std::mem::swap(&mut self.sol.clamped, &mut self.b_clamped);
+        std::mem::swap(&mut self.quu, &mut self.b_quu);
+        std::mem::swap(&mut self.quu_reg, &mut self.b_quu_reg);
+
+        let cfg = self.config;
+        let tolerance = cfg.cost_tolerance_absolute + cfg.cost_tolerance_relative * self.cost.abs();
+        let gradient = self.gradient_measure();
+        self.sol.stats.gradient = gradient;
+        let full_expected = -(self.dv1 + 0.5 * self.dv2);
+        self.sol.stats.iterations += 1;
+        if gradient < cfg.gradient_tolerance {
+            self.sol.stats.expected_improvement = full_expected;
+            self.sol.stats.actual_improvement = 0.0;
+            self.sol.stats.step = 0.0;
+            self.stop(Termination::GradientTolerance);
+            return Ok(self.report());
+        }
+        if full_expected <= tolerance {
+            self.sol.stats.expected_improvement = full_expected;
+            self.sol.stats.actual_improvement = 0.0;
+            self.sol.stats.step = 0.0;
+            self.stop(Termination::NoExpectedImprovement);
+            return Ok(self.report());
+        }
+
+        // Backtracking line search with the Armijo test.
+        let ls = cfg.line_search;
+        let mut alpha = ls.initial_step;
+        let mut accepted = None;
+        let mut expected = 0.0;
+        while alpha >= ls.min_step {
+            let (trial, bad) = self.forward(dynamics, cost, prior, alpha);
+            expected = -(alpha * self.dv1 + 0.5 * alpha * alpha * self.dv2);
+            if bad.is_some() {
+                self.sol.stats.non_finite_trials += 1;
+            } else {
+                let actual = self.cost - trial;
+                if actual > 0.0 && actual >= ls.armijo * expected {
+                    accepted = Some((alpha, trial, actual));
+                    break;
+                }
+            }
+            alpha *= ls.factor;
+        }
+        self.sol.stats.expected_improvement = expected;
+        match accepted {
+            Some((alpha, trial, actual)) => {
+                self.accept_trial(trial);
+                self.decrease_reg();
+                let s = &mut self.sol.stats;
+                s.actual_improvement = actual;
+                s.step = alpha;
+                s.cost = self.cost;
+                s.task_cost = self.task_cost;
+                s.regularisation = self.reg;
+                if actual <= tolerance {
+                    self.stop(Termination::CostTolerance);
+                    return Ok(self.report());
+                }
+            }
+            None => {
+                let s = &mut self.sol.stats;
+                s.line_search_failures += 1;
+                s.actual_improvement = 0.0;
+                s.step = 0.0;
+                if !self.increase_reg() {
+                    self.reg = cfg.regularisation.max;
+                    self.sol.stats.regularisation = self.reg;
+                    self.stop(Termination::RegularisationLimit);
+                    return Ok(self.report());
+                }
+                self.sol.stats.regularisation = self.reg;
+            }
+        }
+        if self.sol.stats.iterations >= self.max_iterations() {
+            self.stop(Termination::MaxIterations);
+        } else if let Some(budget) = cfg.time_budget
+            && started.elapsed().as_secs_f64() >= budget
+        {
+            self.stop(Termination::TimeBudget);
+        }
+        Ok(self.report())
+    }
+
+    /// Computes the controller covariances `Σ_t = (α + λ_t) Q̃uu,t⁻¹` and the
+    /// KL statistic of the current plan. `Q̃uu` is the unregularised control
+    /// Hessian of the last backward pass, prior precision included; if it is
+    /// not positive definite (non-convex costs), the regularised one is used.
+    pub fn finish<D, P>(&mut self, dynamics: &D, prior: &P) -> Result<(), IlqgError>
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        if self.started.is_none() {
+            return Err(IlqgError::NotStarted);
+        }
+        let alpha = self.config.temperature;
+        let mut kl = 0.0;
+        for t in 0..self.horizon {
+            let term = prior.term(t);
+            let weight = alpha + if term.is_some() { self.lambda } else { 0.0 };
+            let cov = if !self.has_backward || weight == 0.0 {
+                SMatrix::zeros()
+            } else {
+                spd_inverse(&self.quu[t])
+                    .or_else(|| spd_inverse(&self.quu_reg[t]))
+                    .map(|inv| inv * weight)
+                    .unwrap_or_else(SMatrix::zeros)
+            };
+            self.sol.covariances[t] = cov;
+            if let Some(term) = term {
+                let mu_p = term.mean_at(dynamics, &self.sol.states[t]);
+                kl += gaussian_kl(&self.sol.controls[t], &cov, &mu_p, term.covariance);
+            }
+        }
+        self.sol.stats.kl = kl;
+        self.sol.stats.cost = self.cost;
+        self.sol.stats.task_cost = self.task_cost;
+        self.sol.stats.regularisation = self.reg;
+        Ok(())
+    }
+
+    fn gradient_measure(&self) -> f64 {
+        let mut sum = 0.0;
+        for (k, u) in self.sol.feedforward.iter().zip(self.sol.controls.iter()) {
+            let mut m: f64 = 0.0;
+            for i in 0..NU {
+                m = m.max(k[i].abs() / (u[i].abs() + 1.0));
+            }
+            sum += m;
+        }
+        sum / self.horizon as f64
+    }
+
+    /// Rolls out `u_t = clamp(ū_t + α k_t + K_t (x_t ⊖ x̄_t))` into the trial
+    /// buffers with derivatives; returns the objective and the first knot
+    /// with a non-finite value.
+    fn forward<D, C, P>(
+        &mut self,
+        dynamics: &D,
+        cost: &C,
+        prior: &P,
+        alpha: f64,
+    ) -> (f64, Option<usize>)
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        let lower = dynamics.control_lower();
+        let upper = dynamics.control_upper();
+        let lambda = self.lambda;
+        let mut total = 0.0;
+        let mut task = 0.0;
+        self.t_states[0] = self.x0;
+        for t in 0..self.horizon {
+            let x = self.t_states[t];
+            let mut u = self.sol.controls[t];
+            if alpha != 0.0 {
+                u += self.sol.feedforward[t] * alpha;
+            }
+            if t > 0 {
+                let dx = dynamics.difference(&self.sol.states[t], &x);
+                u += self.sol.gains[t] * dx;
+            }
+            let u = u.sup(&lower).inf(&upper);
+            self.t_controls[t] = u;
+            let next = dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t]);
+            let e = &mut self.t_exp[t];
+            let l = cost.stage_expansion(t, &x, &u, e);
+            let p = match prior.term(t) {
+                Some(term) => prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e),
+                None => 0.0,
+            };
+            task += l;
+            total += l + p;
+            if !(total.is_finite() && next.iter().all(|v| v.is_finite())) {
+                return (f64::INFINITY, Some(t));
+            }
+            self.t_states[t + 1] = next;
+        }
+        let lf = cost.terminal_expansion(&self.t_states[self.horizon], &mut self.t_term);
+        task += lf;
+        total += lf;
+        self.t_task_cost = task;
+        if !total.is_finite() {
+            return (f64::INFINITY, Some(self.horizon));
+        }
+        (total, None)
+    }
+
+    /// Riccati sweep with the box QP; writes the `b_*` buffers and `dv1`,
+    /// `dv2`.
+    fn backward<D>(&mut self, dynamics: &D) -> Backward
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+    {
+        let lower = dynamics.control_lower();
+        let upper = dynamics.control_upper();
+        let mu = self.reg;
+        let kind = self.config.regularisation.kind;
+        let qp_cfg = self.config.box_qp;
+        let mut vx = self.term.lx;
+        let mut vxx = self.term.lxx;
+        let mut dv1 = 0.0;
+        let mut dv2 = 0.0;
+        let mut qp_iterations = 0;
+        let mut clamped_count = 0;
+        for t in (0..self.horizon).rev() {
+            let fx = &self.fx[t];
+            let fu = &self.fu[t];
+            let e = &self.exp[t];
+            let qx = e.lx + fx.tr_mul(&vx);
+            let qu = e.lu + fu.tr_mul(&vx);
+            let vxx_fx = vxx * fx;
+            let vxx_fu = vxx * fu;
+            let qxx = e.lxx + fx.tr_mul(&vxx_fx);
+            let quu = e.luu + fu.tr_mul(&vxx_fu);
+            let qux = e.lux + fu.tr_mul(&vxx_fx);
+            if !quu.iter().all(|v| v.is_finite()) {
+                return Backward::NonFinite(t);
+            }
+            let (quu_r, qux_r) = if mu > 0.0 {
+                match kind {
+                    RegularisationKind::Control => {
+                        (quu + SMatrix::<f64, NU, NU>::identity() * mu, qux)
+                    }
+                    RegularisationKind::State => {
+                        (quu + fu.tr_mul(fu) * mu, qux + fu.tr_mul(fx) * mu)
+                    }
+                }
+            } else {
+                (quu, qux)
+            };
+            let u = &self.sol.controls[t];
+            let lo = lower - u;
+            let hi = upper - u;
+            let Some(qp) = box_qp(&quu_r, &qu, &lo, &hi, &self.sol.feedforward[t], &qp_cfg) else {
+                return Backward::Indefinite(t);
+            };
+            qp_iterations += qp.iterations;
+            let k = qp.x;
+            let mut rhs = qux_r;
+            let mut clamped = [false; NU];
+            for i in 0..NU {
+                if !qp.free[i] {
+                    clamped[i] = true;
+                    clamped_count += 1;
+                    for j in 0..NDX {
+                        rhs[(i, j)] = 0.0;
+                    }
+                }
+            }
+            let gain = -qp.factor.solve(&rhs);
+            // Value update with the unregularised Q terms.
+            let quu_k = quu * k;
+            vx = qx + gain.tr_mul(&(quu_k + qu)) + qux.tr_mul(&k);
+            let m = quu * gain + qux;
+            let v = qxx + gain.tr_mul(&m) + qux.tr_mul(&gain);
+            vxx = (v + v.transpose()) * 0.5;
+            dv1 += k.dot(&qu);
+            dv2 += k.dot(&quu_k);
+            self.b_gains[t] = gain;
+            self.b_ff[t] = k;
+            self.b_clamped[t] = clamped;
+            self.b_quu[t] = quu;
+            self.b_quu_reg[t] = quu_r;
+        }
+        if !(dv1.is_finite() && dv2.is_finite() && vxx.iter().all(|v| v.is_finite())) {
+            // Locate the first knot with a non-finite expansion for the error.
+            let knot = (0..self.horizon)
+                .find(|&t| !self.b_ff[t].iter().all(|v| v.is_finite()))
+                .unwrap_or(0);
+            return Backward::NonFinite(knot);
+        }
+        self.dv1 = dv1;
+        self.dv2 = dv2;
+        self.sol.stats.box_qp_iterations = qp_iterations;
+        self.sol.stats.clamped = clamped_count;
+        Backward::Ok
+    }
+}
