@@ -28,11 +28,15 @@
 //! [`max_relative_error`] compares entrywise with
 //! `|a − b| / max(|a|, |b|, abs_floor)`: relative for entries larger than the
 //! floor, absolute (scaled by `1/abs_floor`) for tiny ones, whose finite
-//! difference is dominated by rounding. With `eps = 1e-4` the stencil's
-//! truncation error is about `1e-16` times the fifth derivative and its
-//! rounding error about `1e-16 · |x| / eps ≈ 1e-12 |x|`, so an absolute floor
-//! of `1e-6` (see [`DEFAULT_ABS_FLOOR`]) leaves headroom for a `1e-5`
-//! relative tolerance on states of magnitude ~10.
+//! difference is dominated by rounding. With the default `eps = 1e-3` the
+//! stencil's truncation error is about `1e-13` times the fifth derivative
+//! and its rounding error about `ε_mach |x| / eps ≈ 1e-13 |x|`. Over the
+//! quadrotor's flight envelope (|p| ≤ 10 m) the largest absolute discrepancy
+//! between the analytic Jacobians and this estimate is about `1e-12`, so an
+//! absolute floor of `1e-6` ([`DEFAULT_ABS_FLOOR`]) makes a `1e-5` tolerance
+//! mean "relative error below 1e-5, or absolute error below 1e-11 for
+//! entries smaller than 1e-6" (smaller steps, such as `1e-4`, give larger
+//! rounding errors: up to `1e-11` absolute).
 
 use nalgebra::{SMatrix, SVector};
 
@@ -40,7 +44,7 @@ use crate::dynamics::Dynamics;
 use crate::error::DynamicsError;
 
 /// Suggested finite-difference step for [`finite_difference_jacobians`].
-pub const DEFAULT_EPS: f64 = 1e-4;
+pub const DEFAULT_EPS: f64 = 1e-3;
 /// Suggested absolute floor for [`max_relative_error`].
 pub const DEFAULT_ABS_FLOOR: f64 = 1e-6;
 

@@ -1,0 +1,11 @@
+//! Integration tests of plato-dynamics (one binary, one module per topic).
+
+mod strategies;
+
+mod check;
+mod jacobians;
+mod manifold;
+mod params;
+mod pendulum;
+mod physics;
+mod robustness;
