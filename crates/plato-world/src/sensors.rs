@@ -1,0 +1,614 @@
+//! Sensors (laser fan, camera) and the observation builder.
+//!
+//! Body frame: x forward, y left, z up; the sensors sit at the vehicle's
+//! centre. World frame: z up (see [`crate::Scene`]).
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::RngCore;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{WorldError, check_non_negative, check_range};
+use crate::scene::Scene;
+
+/// A sensor that writes `dim()` values per reading.
+///
+/// Object safe: usable as `&dyn Sensor` / `Box<dyn Sensor>`.
+pub trait Sensor {
+    /// Number of values written by [`Sensor::sense`].
+    fn dim(&self) -> usize;
+
+    /// Reads the scene from the vehicle pose (`position` in the world frame,
+    /// m; `orientation` rotates body vectors into the world frame) and
+    /// writes `dim()` values into `out[..dim()]` (a shorter `out` receives a
+    /// prefix). Noise is drawn from `rng` only when its sigma is positive.
+    fn sense(
+        &self,
+        scene: &dyn Scene,
+        position: &Vector3<f64>,
+        orientation: &UnitQuaternion<f64>,
+        rng: &mut dyn RngCore,
+        out: &mut [f64],
+    );
+}
+
+impl<S: Sensor + ?Sized> Sensor for Box<S> {
+    fn dim(&self) -> usize {
+        (**self).dim()
+    }
+    fn sense(
+        &self,
+        scene: &dyn Scene,
+        position: &Vector3<f64>,
+        orientation: &UnitQuaternion<f64>,
+        rng: &mut dyn RngCore,
+        out: &mut [f64],
+    ) {
+        (**self).sense(scene, position, orientation, rng, out)
+    }
+}
+
+#[inline]
+fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
+    if sigma > 0.0 {
+        let z: f64 = StandardNormal.sample(rng);
+        sigma * z
+    } else {
+        0.0
+    }
+}
+
+/// Laser range finder parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LaserConfig {
+    /// Number of beams, default 30, allowed [1, 4096].
+    pub beams: usize,
+    /// Angular width of the horizontal fan (rad), default pi (180°),
+    /// allowed (0, 2 pi]; centred on body +x.
+    pub field_of_view: f64,
+    /// Maximum range (m), default 5, allowed (0, 1e3]; no hit reads `range`.
+    pub range: f64,
+    /// Standard deviation of additive Gaussian range noise (m), default 0,
+    /// allowed [0, inf); readings are clamped to `[0, range]` after noise.
+    pub noise_sigma: f64,
+}
+
+impl Default for LaserConfig {
+    fn default() -> Self {
+        Self {
+            beams: 30,
+            field_of_view: std::f64::consts::PI,
+            range: 5.0,
+            noise_sigma: 0.0,
+        }
+    }
+}
+
+/// A horizontal fan of beams in the body x–y plane.
+///
+/// Beam `i` points at azimuth `-fov/2 + i fov/(beams-1)` (counter-clockwise
+/// from body +x, so beam 0 looks right, the last beam left; a single beam
+/// looks straight ahead). Values are ranges in metres.
+#[derive(Debug, Clone)]
+pub struct Laser {
+    config: LaserConfig,
+    directions: Vec<Vector3<f64>>,
+}
+
+impl Laser {
+    /// Validates `config` and precomputes the beam directions.
+    pub fn new(config: LaserConfig) -> Result<Self, WorldError> {
+        if config.beams == 0 || config.beams > 4096 {
+            return Err(WorldError::InvalidParameter {
+                field: "LaserConfig::beams",
+                value: config.beams as f64,
+                allowed: "[1, 4096]".into(),
+            });
+        }
+        check_range(
+            "LaserConfig::field_of_view",
+            config.field_of_view,
+            0.0,
+            std::f64::consts::TAU,
+            true,
+            "(0, 2 pi] rad",
+        )?;
+        check_range(
+            "LaserConfig::range",
+            config.range,
+            0.0,
+            1e3,
+            true,
+            "(0, 1e3] m",
+        )?;
+        check_non_negative("LaserConfig::noise_sigma", config.noise_sigma, "[0, inf) m")?;
+        let n = config.beams;
+        let directions = (0..n)
+            .map(|i| {
+                let a = if n == 1 {
+                    0.0
+                } else {
+                    -0.5 * config.field_of_view + i as f64 * config.field_of_view / (n - 1) as f64
+                };
+                Vector3::new(a.cos(), a.sin(), 0.0)
+            })
+            .collect();
+        Ok(Self { config, directions })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LaserConfig {
+        &self.config
+    }
+
+    /// Beam directions in the body frame (unit vectors).
+    pub fn directions(&self) -> &[Vector3<f64>] {
+        &self.directions
+    }
+}
+
+impl Sensor for Laser {
+    fn dim(&self) -> usize {
+        self.config.beams
+    }
+
+    fn sense(
+        &self,
+        scene: &dyn Scene,
+        position: &Vector3<f64>,
+        orientation: &UnitQuaternion<f64>,
+        rng: &mut dyn RngCore,
+        out: &mut [f64],
+    ) {
+        let range = self.config.range;
+        for (d, o) in self.directions.iter().zip(out.iter_mut()) {
+            let w = orientation * d;
+            let r = scene
+                .cast_ray(position, &w, range)
+                .map_or(range, |h| h.distance);
+            let r = r + gaussian(rng, self.config.noise_sigma);
+            *o = if r.is_finite() {
+                r.clamp(0.0, range)
+            } else {
+                range
+            };
+        }
+    }
+}
+
+/// Camera parameters. Luminance values are in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CameraConfig {
+    /// Image rows, default 5, allowed [1, 1024].
+    pub rows: usize,
+    /// Image columns, default 20, allowed [1, 1024].
+    pub cols: usize,
+    /// Horizontal field of view (rad), default 100° (1.745), allowed (0, pi].
+    pub horizontal_fov: f64,
+    /// Vertical field of view (rad), default 25° (0.436, square 5° pixels
+    /// at the defaults), allowed (0, pi).
+    pub vertical_fov: f64,
+    /// Downward tilt of the optical axis from body +x (rad), default 0,
+    /// allowed [-pi/2, pi/2].
+    pub pitch_down: f64,
+    /// Maximum ray length (m), default 20, allowed (0, 1e3]; beyond it the
+    /// pixel shows the sky value.
+    pub range: f64,
+    /// Distance fog scale (m), default 8, allowed (0, inf): a hit at distance
+    /// d is blended toward `sky` with weight `(1 - e^(-d/fog)) / (1 - e^(-range/fog))`.
+    pub fog_distance: f64,
+    /// Luminance of the sky / fog, default 0.9, allowed [0, 1].
+    pub sky: f64,
+    /// Albedo of obstacles, default 0.55, allowed [0, 1].
+    pub obstacle_albedo: f64,
+    /// Albedo of the ground, default 0.35, allowed [0, 1].
+    pub ground_albedo: f64,
+    /// Ambient light fraction, default 0.3, allowed [0, 1].
+    pub ambient: f64,
+    /// Direction toward the light (world frame, normalised internally),
+    /// default (-0.4, 0.3, 0.866).
+    pub light_direction: [f64; 3],
+    /// Standard deviation of additive Gaussian luminance noise, default
+    /// 0.01, allowed [0, inf); pixels are clamped to [0, 1] after noise.
+    pub noise_sigma: f64,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        Self {
+            rows: 5,
+            cols: 20,
+            horizontal_fov: 100f64.to_radians(),
+            vertical_fov: 25f64.to_radians(),
+            pitch_down: 0.0,
+            range: 20.0,
+            fog_distance: 8.0,
+            sky: 0.9,
+            obstacle_albedo: 0.55,
+            ground_albedo: 0.35,
+            ambient: 0.3,
+            light_direction: [-0.4, 0.3, 0.866],
+            noise_sigma: 0.01,
+        }
+    }
+}
+
+/// A low-resolution grayscale camera rendered by ray casting.
+///
+/// Pixel `(r, c)` (row 0 at the top, column 0 at the left) is written at
+/// index `r * cols + c` (row-major). Its ray has elevation
+/// `vfov/2 - (r + 1/2) vfov/rows - pitch_down` and azimuth
+/// `hfov/2 - (c + 1/2) hfov/cols` (equiangular pixels; positive azimuth is
+/// to the left). The value is Lambertian shading of the hit,
+/// `albedo (ambient + (1 - ambient) max(0, n . l))`, blended toward the sky
+/// value by distance fog (see [`CameraConfig::fog_distance`]); rays that hit
+/// nothing within `range` read `sky`. Then noise and clamping to [0, 1].
+#[derive(Debug, Clone)]
+pub struct Camera {
+    config: CameraConfig,
+    directions: Vec<Vector3<f64>>,
+    light: Vector3<f64>,
+    fog_norm: f64,
+}
+
+impl Camera {
+    /// Validates `config` and precomputes the pixel rays.
+    pub fn new(config: CameraConfig) -> Result<Self, WorldError> {
+        for (field, v) in [
+            ("CameraConfig::rows", config.rows),
+            ("CameraConfig::cols", config.cols),
+        ] {
+            if v == 0 || v > 1024 {
+                return Err(WorldError::InvalidParameter {
+                    field,
+                    value: v as f64,
+                    allowed: "[1, 1024]".into(),
+                });
+            }
+        }
+        use std::f64::consts::{FRAC_PI_2, PI};
+        check_range(
+            "CameraConfig::horizontal_fov",
+            config.horizontal_fov,
+            0.0,
+            PI,
+            true,
+            "(0, pi] rad",
+        )?;
+        if !(config.vertical_fov > 0.0 && config.vertical_fov < PI) {
+            return Err(WorldError::InvalidParameter {
+                field: "CameraConfig::vertical_fov",
+                value: config.vertical_fov,
+                allowed: "(0, pi) rad".into(),
+            });
+        }
+        check_range(
+            "CameraConfig::pitch_down",
+            config.pitch_down,
+            -FRAC_PI_2,
+            FRAC_PI_2,
+            false,
+            "[-pi/2, pi/2] rad",
+        )?;
+        check_range(
+            "CameraConfig::range",
+            config.range,
+            0.0,
+            1e3,
+            true,
+            "(0, 1e3] m",
+        )?;
+        check_range(
+            "CameraConfig::fog_distance",
+            config.fog_distance,
+            0.0,
+            f64::MAX,
+            true,
+            "(0, inf) m",
+        )?;
+        for (field, v) in [
+            ("CameraConfig::sky", config.sky),
+            ("CameraConfig::obstacle_albedo", config.obstacle_albedo),
+            ("CameraConfig::ground_albedo", config.ground_albedo),
+            ("CameraConfig::ambient", config.ambient),
+        ] {
+            check_range(field, v, 0.0, 1.0, false, "[0, 1]")?;
+        }
+        check_non_negative("CameraConfig::noise_sigma", config.noise_sigma, "[0, inf)")?;
+        let l = Vector3::from(config.light_direction);
+        let ln = l.norm();
+        if !(ln.is_finite() && ln > 0.0) {
+            return Err(WorldError::InvalidParameter {
+                field: "CameraConfig::light_direction",
+                value: ln,
+                allowed: "non-zero finite vector (norm in (0, inf))".into(),
+            });
+        }
+        let (rows, cols) = (config.rows, config.cols);
+        let mut directions = Vec::with_capacity(rows * cols);
+        for r in 0..rows {
+            let el = 0.5 * config.vertical_fov
+                - (r as f64 + 0.5) * config.vertical_fov / rows as f64
+                - config.pitch_down;
+            for c in 0..cols {
+                let az = 0.5 * config.horizontal_fov
+                    - (c as f64 + 0.5) * config.horizontal_fov / cols as f64;
+                directions.push(Vector3::new(
+                    el.cos() * az.cos(),
+                    el.cos() * az.sin(),
+                    el.sin(),
+                ));
+            }
+        }
+        let fog_norm = 1.0 - (-config.range / config.fog_distance).exp();
+        Ok(Self {
+            config,
+            directions,
+            light: l / ln,
+            fog_norm,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &CameraConfig {
+        &self.config
+    }
+
+    /// Pixel ray directions in the body frame, row-major.
+    pub fn directions(&self) -> &[Vector3<f64>] {
+        &self.directions
+    }
+
+    /// Noise-free luminance of a hit at `distance` (m) with world `normal`
+    /// on a surface of `albedo`.
+    pub fn shade(&self, distance: f64, normal: &Vector3<f64>, albedo: f64) -> f64 {
+        let c = &self.config;
+        let lambert = c.ambient + (1.0 - c.ambient) * normal.dot(&self.light).max(0.0);
+        let surface = albedo * lambert;
+        let fog = ((1.0 - (-distance / c.fog_distance).exp()) / self.fog_norm).clamp(0.0, 1.0);
+        surface * (1.0 - fog) + c.sky * fog
+    }
+}
+
+impl Sensor for Camera {
+    fn dim(&self) -> usize {
+        self.config.rows * self.config.cols
+    }
+
+    fn sense(
+        &self,
+        scene: &dyn Scene,
+        position: &Vector3<f64>,
+        orientation: &UnitQuaternion<f64>,
+        rng: &mut dyn RngCore,
+        out: &mut [f64],
+    ) {
+        let c = &self.config;
+        for (d, o) in self.directions.iter().zip(out.iter_mut()) {
+            let w = orientation * d;
+            let v = match scene.cast_ray(position, &w, c.range) {
+                Some(hit) => {
+                    // Ground hits have normal +z at z = 0.
+                    let p = position + w * hit.distance;
+                    let ground = hit.normal.z > 0.999_999 && p.z.abs() < 1e-6;
+                    let albedo = if ground {
+                        c.ground_albedo
+                    } else {
+                        c.obstacle_albedo
+                    };
+                    self.shade(hit.distance, &hit.normal, albedo)
+                }
+                None => c.sky,
+            };
+            let v = v + gaussian(rng, c.noise_sigma);
+            *o = if v.is_finite() {
+                v.clamp(0.0, 1.0)
+            } else {
+                c.sky
+            };
+        }
+    }
+}
+
+/// Configuration of either sensor (serde-friendly).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum SensorConfig {
+    /// A laser fan.
+    Laser(LaserConfig),
+    /// A camera.
+    Camera(CameraConfig),
+}
+
+/// Either sensor, as one type.
+#[derive(Debug, Clone)]
+pub enum AnySensor {
+    /// A laser fan.
+    Laser(Laser),
+    /// A camera.
+    Camera(Camera),
+}
+
+impl SensorConfig {
+    /// Validates and builds the sensor.
+    pub fn build(&self) -> Result<AnySensor, WorldError> {
+        Ok(match self {
+            SensorConfig::Laser(c) => AnySensor::Laser(Laser::new(*c)?),
+            SensorConfig::Camera(c) => AnySensor::Camera(Camera::new(*c)?),
+        })
+    }
+}
+
+impl Sensor for AnySensor {
+    fn dim(&self) -> usize {
+        match self {
+            AnySensor::Laser(s) => s.dim(),
+            AnySensor::Camera(s) => s.dim(),
+        }
+    }
+    fn sense(
+        &self,
+        scene: &dyn Scene,
+        position: &Vector3<f64>,
+        orientation: &UnitQuaternion<f64>,
+        rng: &mut dyn RngCore,
+        out: &mut [f64],
+    ) {
+        match self {
+            AnySensor::Laser(s) => s.sense(scene, position, orientation, rng, out),
+            AnySensor::Camera(s) => s.sense(scene, position, orientation, rng, out),
+        }
+    }
+}
+
+/// Kinematic state of the vehicle given to [`ObservationBuilder::build`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    /// Position, world frame (m).
+    pub position: Vector3<f64>,
+    /// Orientation: rotates body vectors into the world frame.
+    pub orientation: UnitQuaternion<f64>,
+    /// Linear velocity, world frame (m/s).
+    pub linear_velocity: Vector3<f64>,
+    /// Angular velocity, body frame (rad/s).
+    pub angular_velocity: Vector3<f64>,
+}
+
+/// Standard deviations of Gaussian noise on the proprioceptive part of the
+/// observation (defaults 0: the paper does not give levels).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ProprioceptiveNoise {
+    /// On each quaternion component (unitless).
+    pub orientation: f64,
+    /// On each body-frame linear velocity component (m/s).
+    pub linear_velocity: f64,
+    /// On each body-frame angular velocity component (rad/s).
+    pub angular_velocity: f64,
+}
+
+/// Number of proprioceptive values at the start of an observation.
+pub const PROPRIOCEPTIVE_DIM: usize = 10;
+
+/// Writes observations
+/// `[qw, qx, qy, qz, v_body (3), w_body (3), sensor (dim), command (k)]`.
+///
+/// - Orientation quaternion in (w, x, y, z) order, sign chosen so that
+///   `qw >= 0` (q and -q are the same rotation; the learner sees one).
+/// - Linear velocity is given in the world frame and written rotated into
+///   the body frame: `v_body = R^T v_world` (m/s).
+/// - Angular velocity is given and written in the body frame (rad/s).
+/// - Sensor values as documented by the sensor.
+/// - Optional command (e.g. a commanded velocity), copied as given.
+///
+/// Dimensions: 40 for the default laser, 110 for the default camera, plus
+/// the command dimension.
+#[derive(Debug, Clone)]
+pub struct ObservationBuilder<S> {
+    sensor: S,
+    command_dim: usize,
+    noise: ProprioceptiveNoise,
+}
+
+impl<S: Sensor> ObservationBuilder<S> {
+    /// Observations with `sensor` and no command.
+    pub fn new(sensor: S) -> Self {
+        Self {
+            sensor,
+            command_dim: 0,
+            noise: ProprioceptiveNoise::default(),
+        }
+    }
+
+    /// Appends a command of `dim` values to every observation.
+    pub fn with_command(mut self, dim: usize) -> Self {
+        self.command_dim = dim;
+        self
+    }
+
+    /// Sets the proprioceptive noise; sigmas must be finite and >= 0.
+    pub fn with_noise(mut self, noise: ProprioceptiveNoise) -> Result<Self, WorldError> {
+        check_non_negative(
+            "ProprioceptiveNoise::orientation",
+            noise.orientation,
+            "[0, inf)",
+        )?;
+        check_non_negative(
+            "ProprioceptiveNoise::linear_velocity",
+            noise.linear_velocity,
+            "[0, inf) m/s",
+        )?;
+        check_non_negative(
+            "ProprioceptiveNoise::angular_velocity",
+            noise.angular_velocity,
+            "[0, inf) rad/s",
+        )?;
+        self.noise = noise;
+        Ok(self)
+    }
+
+    /// The sensor.
+    pub fn sensor(&self) -> &S {
+        &self.sensor
+    }
+
+    /// Command dimension.
+    pub fn command_dim(&self) -> usize {
+        self.command_dim
+    }
+
+    /// Total observation length: 10 + sensor dim + command dim.
+    pub fn dim(&self) -> usize {
+        PROPRIOCEPTIVE_DIM + self.sensor.dim() + self.command_dim
+    }
+
+    /// Writes one observation into `out` (length [`Self::dim`]). `command`
+    /// must have length [`Self::command_dim`]. Does not allocate.
+    pub fn build(
+        &self,
+        scene: &dyn Scene,
+        state: &Kinematics,
+        command: &[f64],
+        rng: &mut dyn RngCore,
+        out: &mut [f64],
+    ) -> Result<(), WorldError> {
+        if out.len() != self.dim() {
+            return Err(WorldError::LengthMismatch {
+                what: "observation",
+                got: out.len(),
+                expected: self.dim(),
+            });
+        }
+        if command.len() != self.command_dim {
+            return Err(WorldError::LengthMismatch {
+                what: "command",
+                got: command.len(),
+                expected: self.command_dim,
+            });
+        }
+        let q = state.orientation.quaternion();
+        let s = if q.w < 0.0 { -1.0 } else { 1.0 };
+        let qv = [s * q.w, s * q.i, s * q.j, s * q.k];
+        for i in 0..4 {
+            out[i] = qv[i] + gaussian(rng, self.noise.orientation);
+        }
+        let vb = state
+            .orientation
+            .inverse_transform_vector(&state.linear_velocity);
+        for i in 0..3 {
+            out[4 + i] = vb[i] + gaussian(rng, self.noise.linear_velocity);
+            out[7 + i] = state.angular_velocity[i] + gaussian(rng, self.noise.angular_velocity);
+        }
+        let n = self.sensor.dim();
+        self.sensor.sense(
+            scene,
+            &state.position,
+            &state.orientation,
+            rng,
+            &mut out[PROPRIOCEPTIVE_DIM..PROPRIOCEPTIVE_DIM + n],
+        );
+        out[PROPRIOCEPTIVE_DIM + n..].copy_from_slice(command);
+        Ok(())
+    }
+}
