@@ -13,9 +13,10 @@ use crate::track::{Layout, Streamer, mix};
 /// forest's point process (random sequential adsorption with
 /// [`RSA_ATTEMPTS_PER_AREA`] candidates per `min_spacing^2`, tiles of
 /// [`TILE_LENGTH_IN_SPACINGS`] minimum spacings). Calibrated once on a
-/// 30 m x 4 km band (interior trees) and checked by the test suite; the
+/// 30 m x 4 km band for 10 seeds (trees at least 5 m inside the band) and
+/// checked by the test suite; the
 /// process is scale-invariant, so the ratio holds for any spacing.
-pub const SPACING_RATIO: f64 = 1.1957;
+pub const SPACING_RATIO: f64 = 1.1517;
 
 /// Candidates drawn per tile, per `min_spacing^2` of tile area.
 pub const RSA_ATTEMPTS_PER_AREA: f64 = 2.0;
