@@ -137,6 +137,15 @@ pub fn box_qp<const N: usize>(
         }
         iterations += 1;
         let dir = -chol.solve(&grad_free);
+        let full = x + dir;
+        if (0..N).all(|i| full[i] >= lower[i] && full[i] <= upper[i]) {
+            // The full Newton step is the exact minimiser on the free
+            // subspace: accept it without a (roundoff-limited) decrease test.
+            let v = objective(h, g, &full);
+            x = full;
+            value = v;
+            continue;
+        }
         let mut step = 1.0;
         let mut accepted = None;
         while step >= MIN_STEP {

@@ -1,0 +1,238 @@
+//! Linear-quadratic problems: one iteration equals an independent Riccati
+//! recursion; the KL priors have their closed-form effect.
+
+use nalgebra::{SMatrix, SVector};
+use plato_ilqg::{
+    ActionPrior, Ilqg, IlqgConfig, LinearGaussianPrior, QuadraticCost, RegularisationConfig,
+    Termination,
+};
+use proptest::prelude::*;
+
+use crate::strategies::{lq_problem, matrix, spd, vector};
+use crate::systems::{LqStage, rel_diff, riccati};
+
+const N: usize = 4;
+const M: usize = 2;
+const T: usize = 12;
+
+/// One iteration, no regularisation.
+fn exact_config() -> IlqgConfig {
+    IlqgConfig {
+        max_iterations: 1,
+        regularisation: RegularisationConfig {
+            initial: 0.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn one_iteration_equals_riccati((sys, q, r, qf, xr, ur, x0) in lq_problem::<N, M>()) {
+        let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
+        let mut solver = Ilqg::<N, N, M>::new(T, exact_config()).unwrap();
+        let sol = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+        prop_assert_eq!(sol.stats.iterations, 1);
+        prop_assert_eq!(sol.stats.step, 1.0);
+
+        let stages = vec![LqStage::tracking(&q, &r, &xr, &ur); T];
+        let ric = riccati(&sys, &stages, &qf, &xr);
+        let optimal = ric.cost(&x0);
+        prop_assert!(((sol.stats.cost - optimal) / optimal.abs().max(1.0)).abs() < 1e-9,
+            "cost {} vs Riccati {}", sol.stats.cost, optimal);
+        let (xs, us) = ric.rollout(&sys, &x0);
+        for t in 0..T {
+            prop_assert!(rel_diff(&sol.gains[t], &ric.gains[t]) < 1e-9, "gain at {}", t);
+            prop_assert!(rel_diff(&sol.controls[t], &us[t]) < 1e-9, "control at {}", t);
+            prop_assert!(rel_diff(&sol.states[t + 1], &xs[t + 1]) < 1e-9, "state at {}", t + 1);
+            // No prior: Σ_t = α Quu⁻¹ with α = 1.
+            let cov = ric.quu[t].try_inverse().unwrap();
+            prop_assert!(rel_diff(&sol.covariances[t], &cov) < 1e-9, "covariance at {}", t);
+        }
+        // The predicted improvement of an exact LQ step is the actual one.
+        let s = sol.stats;
+        prop_assert!(((s.expected_improvement - s.actual_improvement) / s.actual_improvement.max(1e-12)).abs() < 1e-7);
+        // A second iteration finds nothing left to gain.
+        let mut cfg = exact_config();
+        cfg.max_iterations = 5;
+        solver.set_config(cfg).unwrap();
+        let sol2 = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+        prop_assert!(sol2.stats.converged);
+        prop_assert!(((sol2.stats.cost - optimal) / optimal.abs().max(1.0)).abs() < 1e-9);
+    }
+
+    /// PLATO's teacher on an LQ problem: the first control is the
+    /// precision-weighted combination of the unconstrained optimum and the
+    /// prior mean, its covariance `(α + λ)(Quu + λP)⁻¹`; later knots are
+    /// unaffected by the prior's covariance formula.
+    #[test]
+    fn action_prior_combines_optimum_and_prior(
+        (sys, q, r, qf, xr, ur, x0) in lq_problem::<N, M>(),
+        mu in vector::<M>(2.0),
+        sigma in spd::<M>(1.0, 0.2),
+        lambda in 0.01f64..10.0,
+        alpha in 0.1f64..3.0,
+    ) {
+        let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
+        let prior = ActionPrior::new(mu, sigma).unwrap();
+        let mut cfg = exact_config();
+        cfg.temperature = alpha;
+        let mut solver = Ilqg::<N, N, M>::new(T, cfg).unwrap();
+        let sol = solver.solve(&sys, &cost, &prior, lambda, &x0, None).unwrap();
+
+        let stages = vec![LqStage::tracking(&q, &r, &xr, &ur); T];
+        let ric = riccati(&sys, &stages, &qf, &xr);
+        let u_opt = ric.gains[0] * x0 + ric.offsets[0];
+        let quu = ric.quu[0];
+        let p = sigma.try_inverse().unwrap();
+        let combined = (quu + p * lambda).try_inverse().unwrap() * (quu * u_opt + p * mu * lambda);
+        prop_assert!(rel_diff(&sol.controls[0], &combined) < 1e-8,
+            "{} vs {}", sol.controls[0], combined);
+        let cov0 = (quu + p * lambda).try_inverse().unwrap() * (alpha + lambda);
+        prop_assert!(rel_diff(&sol.covariances[0], &cov0) < 1e-8);
+        for t in 1..T {
+            let cov = ric.quu[t].try_inverse().unwrap() * alpha;
+            prop_assert!(rel_diff(&sol.covariances[t], &cov) < 1e-8);
+        }
+        // The whole plan is the Riccati optimum of the augmented cost.
+        let mut aug = stages.clone();
+        aug[0].add_prior(lambda, &mu, &SMatrix::zeros(), &SVector::zeros(), &p);
+        let ric_aug = riccati(&sys, &aug, &qf, &xr);
+        let (_, us) = ric_aug.rollout(&sys, &x0);
+        for t in 0..T {
+            prop_assert!(rel_diff(&sol.controls[t], &us[t]) < 1e-8);
+            prop_assert!(rel_diff(&sol.gains[t], &ric_aug.gains[t]) < 1e-8);
+        }
+        let c = ric_aug.cost(&x0);
+        prop_assert!(((sol.stats.cost - c) / c.abs().max(1.0)).abs() < 1e-9);
+        prop_assert!(sol.stats.kl >= 0.0 && sol.stats.kl.is_finite());
+    }
+
+    /// MPC-GPS: a linear-Gaussian prior at every knot, with feedback.
+    #[test]
+    fn linear_gaussian_prior_equals_augmented_riccati(
+        (sys, q, r, qf, xr, ur, x0) in lq_problem::<N, M>(),
+        ks in prop::collection::vec(vector::<M>(1.0), T),
+        kps in prop::collection::vec(matrix::<M, N>(0.5), T),
+        refs in prop::collection::vec(vector::<N>(1.0), T),
+        sigma in spd::<M>(1.0, 0.2),
+        lambda in 0.01f64..10.0,
+    ) {
+        let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
+        let prior = LinearGaussianPrior::new(ks.clone(), kps.clone(), refs.clone(), vec![sigma; T]).unwrap();
+        let mut solver = Ilqg::<N, N, M>::new(T, exact_config()).unwrap();
+        let sol = solver.solve(&sys, &cost, &prior, lambda, &x0, None).unwrap();
+        let p = sigma.try_inverse().unwrap();
+        let mut aug = vec![LqStage::tracking(&q, &r, &xr, &ur); T];
+        for t in 0..T {
+            aug[t].add_prior(lambda, &ks[t], &kps[t], &refs[t], &p);
+        }
+        let ric = riccati(&sys, &aug, &qf, &xr);
+        let (_, us) = ric.rollout(&sys, &x0);
+        for t in 0..T {
+            prop_assert!(rel_diff(&sol.controls[t], &us[t]) < 1e-8);
+            prop_assert!(rel_diff(&sol.gains[t], &ric.gains[t]) < 1e-8);
+            let cov = ric.quu[t].try_inverse().unwrap() * (1.0 + lambda);
+            prop_assert!(rel_diff(&sol.covariances[t], &cov) < 1e-8);
+        }
+        let c = ric.cost(&x0);
+        prop_assert!(((sol.stats.cost - c) / c.abs().max(1.0)).abs() < 1e-9);
+    }
+
+    /// λ = 0 gives exactly (bit for bit) the solve without a prior.
+    #[test]
+    fn zero_lambda_changes_nothing(
+        (sys, q, r, qf, xr, ur, x0) in lq_problem::<N, M>(),
+        mu in vector::<M>(2.0),
+        sigma in spd::<M>(1.0, 0.2),
+        kp in matrix::<M, N>(0.5),
+    ) {
+        let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
+        let cfg = IlqgConfig { max_iterations: 3, ..Default::default() };
+        let mut solver = Ilqg::<N, N, M>::new(T, cfg).unwrap();
+        let none = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap().clone();
+        let action = ActionPrior::new(mu, sigma).unwrap();
+        let with_action = solver.solve(&sys, &cost, &action, 0.0, &x0, None).unwrap().clone();
+        let lg = LinearGaussianPrior::new(vec![mu; T], vec![kp; T], vec![xr; T], vec![sigma; T]).unwrap();
+        let with_lg = solver.solve(&sys, &cost, &lg, 0.0, &x0, None).unwrap().clone();
+        for other in [&with_action, &with_lg] {
+            prop_assert_eq!(&none.states, &other.states);
+            prop_assert_eq!(&none.controls, &other.controls);
+            prop_assert_eq!(&none.gains, &other.gains);
+            prop_assert_eq!(&none.covariances, &other.covariances);
+            prop_assert_eq!(none.stats.cost, other.stats.cost);
+        }
+    }
+
+    /// λ → ∞: the first control is the prior mean, its covariance the
+    /// prior's; with a linear-Gaussian prior every knot follows the prior.
+    #[test]
+    fn huge_lambda_gives_the_prior(
+        (sys, q, r, qf, xr, ur, x0) in lq_problem::<N, M>(),
+        mu in vector::<M>(2.0),
+        sigma in spd::<M>(1.0, 0.2),
+        kp in matrix::<M, N>(0.5),
+        xref in vector::<N>(1.0),
+    ) {
+        let lambda = 1e9;
+        let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
+        let mut solver = Ilqg::<N, N, M>::new(T, IlqgConfig::default()).unwrap();
+        let action = ActionPrior::new(mu, sigma).unwrap();
+        let sol = solver.solve(&sys, &cost, &action, lambda, &x0, None).unwrap();
+        prop_assert!(rel_diff(&sol.controls[0], &mu) < 1e-6, "{} vs {}", sol.controls[0], mu);
+        prop_assert!(rel_diff(&sol.covariances[0], &sigma) < 1e-6);
+        prop_assert!(sol.stats.kl < 1e-6);
+
+        // With feedback at every knot, the deviation from the prior is
+        // O(|∇ task cost| / λ) (large gradients here), so check the limit by
+        // its rate: a hundredfold λ shrinks the deviation at least tenfold (down
+        // to roundoff).
+        let lg = LinearGaussianPrior::new(vec![mu; T], vec![kp; T], vec![xref; T], vec![sigma; T]).unwrap();
+        let mut errors = [(0.0f64, 0.0f64); 2];
+        for (e, lambda) in errors.iter_mut().zip([1e7, 1e9]) {
+            let sol = solver.solve(&sys, &cost, &lg, lambda, &x0, None).unwrap();
+            for t in 0..T {
+                let target = mu + kp * (sol.states[t] - xref);
+                e.0 = e.0.max((sol.controls[t] - target).amax() / target.amax().max(1.0));
+                e.1 = e.1.max(rel_diff(&sol.covariances[t], &sigma));
+            }
+        }
+        prop_assert!(errors[1].0 <= errors[0].0 / 10.0 + 1e-7, "{:?}", errors);
+        prop_assert!(errors[1].1 <= errors[0].1 / 10.0 + 1e-5, "{:?}", errors);
+    }
+}
+
+#[test]
+fn termination_reports_max_iterations_and_stepwise_use_matches_solve() {
+    let sys = crate::systems::LinearSystem::<2, 1>::unbounded(
+        SMatrix::<f64, 2, 2>::new(1.0, 0.1, 0.0, 1.0),
+        SMatrix::<f64, 2, 1>::new(0.005, 0.1),
+        SVector::zeros(),
+    );
+    let cost = QuadraticCost::diagonal(
+        sys.clone(),
+        SVector::<f64, 2>::new(1.0, 0.0),
+        SVector::zeros(),
+        SVector::<f64, 2>::new(1.0, 0.1),
+        SVector::<f64, 1>::new(0.01),
+        SVector::<f64, 2>::new(100.0, 10.0),
+    )
+    .unwrap();
+    let mut solver = Ilqg::<2, 2, 1>::new(20, exact_config()).unwrap();
+    let x0 = SVector::<f64, 2>::zeros();
+    let sol = solver
+        .solve(&sys, &cost, &(), 0.0, &x0, None)
+        .unwrap()
+        .clone();
+    assert_eq!(sol.stats.termination, Termination::MaxIterations);
+    assert!(!sol.stats.converged);
+    let initial = solver.start(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+    assert_eq!(initial, sol.stats.initial_cost);
+    let report = solver.iterate(&sys, &cost, &()).unwrap();
+    assert_eq!(report.termination, Some(Termination::MaxIterations));
+    solver.finish(&sys, &()).unwrap();
+    assert_eq!(solver.solution(), &sol);
+}
