@@ -375,25 +375,120 @@ pub struct Quadrotor {
     hover: f64,
 }
 
-/// Control-dependent terms of the body wrench, constant over one step. The
-/// body force and moment are affine in `(v_b, ω)` for fixed motor speeds:
-/// `F = (0, 0, T) + A_fv v_b + A_fw ω`, `M = M_u + A_mv v_b + A_mw ω`.
+/// Control-dependent terms of the body wrench, constant over one step.
+///
+/// All rotors lie in the body xy plane, so with `P = diag(1, 1, 0)` the
+/// body force and moment are affine in `(v_bx, v_by, ω_z)` only:
+///
+/// ```text
+/// F = (−α v_bx + c_d ρ_y ω_z,  −α v_by − c_d ρ_x ω_z,  T)
+/// M = M_u + (−β v_bx + μ ρˢ_y ω_z,  −β v_by − μ ρˢ_x ω_z,
+///            c_d (ρ_y v_bx − ρ_x v_by) − k_zz ω_z)
+/// ```
+///
+/// with `α = c_d Σωᵢ`, `β = μ Σ sᵢωᵢ`, `ρ = Σ ωᵢ rᵢ`, `ρˢ = Σ sᵢ ωᵢ rᵢ`,
+/// `k_zz = c_d Σ ωᵢ |rᵢ|²`, thrust `T = Σ k_f ωᵢ²` and the thrust and yaw
+/// moments `M_u = Σ k_f ωᵢ² (rᵢ × e_z − sᵢ k_m e_z)`.
 #[derive(Debug, Clone, Copy)]
 struct Wrench {
     u: [f64; 4],
     thrust: f64,
     moment_u: Vector3<f64>,
-    a_fv: Matrix3<f64>,
-    a_fw: Matrix3<f64>,
-    a_mv: Matrix3<f64>,
-    a_mw: Matrix3<f64>,
+    alpha: f64,
+    beta: f64,
+    cd_rho: [f64; 2],
+    mu_rho_s: [f64; 2],
+    k_zz: f64,
+}
+
+impl Wrench {
+    /// Body force and moment for in-plane body air velocity `(vbx, vby)` and
+    /// yaw rate `wz`.
+    #[inline]
+    fn eval(&self, vbx: f64, vby: f64, wz: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let f = Vector3::new(
+            -self.alpha * vbx + self.cd_rho[1] * wz,
+            -self.alpha * vby - self.cd_rho[0] * wz,
+            self.thrust,
+        );
+        let m = self.moment_u
+            + Vector3::new(
+                -self.beta * vbx + self.mu_rho_s[1] * wz,
+                -self.beta * vby - self.mu_rho_s[0] * wz,
+                self.cd_rho[1] * vbx - self.cd_rho[0] * vby - self.k_zz * wz,
+            );
+        (f, m)
+    }
 }
 
 /// Reduced state of an RK4 stage: `(q, v, ω)` (position does not enter `f`).
 type Reduced = SVector<f64, 10>;
-/// Sensitivities of a reduced stage state to the 13 directions
-/// `[dθ (3), dv (3), dω (3), du (4)]`.
-type Sens = SMatrix<f64, 10, 13>;
+/// Number of sensitivity directions: `[dθ (3), dv (3), dω (3), du (4)]`.
+const NDIR: usize = 13;
+/// Sensitivities of a reduced stage state, row-major: `s[r][c]` is the
+/// derivative of reduced component `r` (q 0..4, v 4..7, ω 7..10) along
+/// direction `c`. Rows are contiguous so that the stage products below are
+/// vectorised axpys.
+type Sens = [[f64; NDIR]; 10];
+/// Continuous-time Jacobian of the reduced derivative at a stage:
+/// `a[r][j] = ∂k_r/∂z_j` (row-major) and `b[r][i] = ∂k_{4+r}/∂u_i`.
+struct StageJacobian {
+    a: [[f64; 10]; 10],
+    b: [[f64; 4]; 6],
+}
+
+/// `dst[t] += c * src[t]` over one sensitivity row.
+#[inline(always)]
+fn axpy(dst: &mut [f64; NDIR], c: f64, src: &[f64; NDIR]) {
+    for t in 0..NDIR {
+        dst[t] += c * src[t];
+    }
+}
+
+/// One stage of the RK4 sensitivity recursion, fused row by row: with
+/// `K = A S + [0 | B]` (the stage derivative's sensitivities),
+/// `s_end += w K` and `next = S₀ + c K` (the next stage's input). The q' rows
+/// do not depend on v (columns 4..7 of `A` are structurally zero there) and
+/// receive no direct control input. Each row of `K` is accumulated in
+/// registers and never stored.
+// Index loops with constant bounds: they unroll and vectorise reliably.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn stage_update(
+    j: &StageJacobian,
+    s: &Sens,
+    s0: &Sens,
+    w: f64,
+    s_end: &mut Sens,
+    c: f64,
+    next: &mut Sens,
+) {
+    for r in 0..10 {
+        let mut k = [0.0; NDIR];
+        if r < 4 {
+            for col in [0, 1, 2, 3, 7, 8, 9] {
+                let a = j.a[r][col];
+                for t in 0..NDIR {
+                    k[t] += a * s[col][t];
+                }
+            }
+        } else {
+            for col in 0..10 {
+                let a = j.a[r][col];
+                for t in 0..NDIR {
+                    k[t] += a * s[col][t];
+                }
+            }
+            for i in 0..4 {
+                k[9 + i] += j.b[r - 4][i];
+            }
+        }
+        for t in 0..NDIR {
+            s_end[r][t] += w * k[t];
+            next[r][t] = s0[r][t] + c * k[t];
+        }
+    }
+}
 
 impl Quadrotor {
     /// A quadrotor with the given parameters, validated (see
@@ -509,11 +604,14 @@ impl Quadrotor {
     /// motor speeds `u` (clamped), excluding gravity and the gyroscopic term.
     pub fn body_wrench(&self, x: &State, u: &Control) -> (Vector3<f64>, Vector3<f64>) {
         let wr = self.wrench(&self.clamp_control(u));
-        let q = orientation_wxyz(x);
-        let vb = so3::rotation(&q).transpose() * velocity(x);
-        let w = angular_velocity(x);
-        let f = Vector3::new(0.0, 0.0, wr.thrust) + wr.a_fv * vb + wr.a_fw * w;
-        let m = wr.moment_u + wr.a_mv * vb + wr.a_mw * w;
+        let q = orientation(x);
+        let r = q.to_rotation_matrix().into_inner();
+        let v = velocity(x);
+        let (f, m) = wr.eval(
+            r.column(0).dot(&v),
+            r.column(1).dot(&v),
+            angular_velocity(x).z,
+        );
         (f, m)
     }
 
@@ -545,35 +643,33 @@ impl Quadrotor {
             p.moment_constant,
             p.thrust_coefficient,
         );
-        let proj = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.0));
-        let ez = Vector3::z();
         let mut thrust = 0.0;
         let mut moment_u = Vector3::zeros();
-        let mut sigma = 0.0;
-        let mut sigma_s = 0.0;
-        let mut rho = Vector3::zeros();
-        let mut rho_s = Vector3::zeros();
-        let mut k_rot = Matrix3::zeros();
-        for i in 0..4 {
-            let (ui, r, s) = (u[i], self.rotors[i], ROTOR_SPIN[i]);
+        let (mut sigma, mut sigma_s, mut r2) = (0.0, 0.0, 0.0);
+        let mut rho = [0.0; 2];
+        let mut rho_s = [0.0; 2];
+        for ((&ui, r), &s) in u.iter().zip(&self.rotors).zip(&ROTOR_SPIN) {
             let t = kf * ui * ui;
             thrust += t;
-            moment_u += t * (r.cross(&ez) - s * km * ez);
+            // r × e_z = (r_y, −r_x, 0) for an in-plane rotor.
+            moment_u += t * Vector3::new(r.y, -r.x, -s * km);
             sigma += ui;
             sigma_s += s * ui;
-            rho += ui * r;
-            rho_s += s * ui * r;
-            let sr = so3::skew(&r);
-            k_rot -= ui * (sr * proj * sr);
+            r2 += ui * (r.x * r.x + r.y * r.y);
+            rho[0] += ui * r.x;
+            rho[1] += ui * r.y;
+            rho_s[0] += s * ui * r.x;
+            rho_s[1] += s * ui * r.y;
         }
         Wrench {
             u: [u[0], u[1], u[2], u[3]],
             thrust,
             moment_u,
-            a_fv: -cd * sigma * proj,
-            a_fw: cd * proj * so3::skew(&rho),
-            a_mv: -cd * so3::skew(&rho) * proj - mu * sigma_s * proj,
-            a_mw: -cd * k_rot + mu * proj * so3::skew(&rho_s),
+            alpha: cd * sigma,
+            beta: mu * sigma_s,
+            cd_rho: [cd * rho[0], cd * rho[1]],
+            mu_rho_s: [mu * rho_s[0], mu * rho_s[1]],
+            k_zz: cd * r2,
         }
     }
 
@@ -584,9 +680,10 @@ impl Quadrotor {
         let v = z.fixed_rows::<3>(4).into_owned();
         let w = z.fixed_rows::<3>(7).into_owned();
         let r = so3::rotation(&q);
-        let vb = r.transpose() * v;
-        let f = Vector3::new(0.0, 0.0, wr.thrust) + wr.a_fv * vb + wr.a_fw * w;
-        let m = wr.moment_u + wr.a_mv * vb + wr.a_mw * w;
+        // In-plane body air velocity: the first two rows of Rᵀ v.
+        let vbx = r.column(0).dot(&v);
+        let vby = r.column(1).dot(&v);
+        let (f, m) = wr.eval(vbx, vby, w.z);
         let dv = Vector3::new(0.0, 0.0, -self.params.gravity) + self.inv_mass * (r * f);
         let jw = self.inertia.component_mul(&w);
         let dw = self.inv_inertia.component_mul(&(m - w.cross(&jw)));
@@ -598,89 +695,112 @@ impl Quadrotor {
         k
     }
 
-    /// `(q', v', ω')` and its Jacobian with respect to `z` (10 × 10) and `u`
-    /// (10 × 4) at reduced stage state `z`.
+    /// `(q', v', ω')` at reduced stage state `z` and its Jacobian with respect
+    /// to `z` and `u` (see [`Wrench`] for the sparse wrench used here).
     #[inline]
-    fn reduced_derivative_jac(
-        &self,
-        wr: &Wrench,
-        z: &Reduced,
-        a: &mut SMatrix<f64, 10, 10>,
-        b: &mut SMatrix<f64, 6, 4>,
-    ) -> Reduced {
+    fn reduced_derivative_jac(&self, wr: &Wrench, z: &Reduced, jac: &mut StageJacobian) -> Reduced {
         let p = &self.params;
         let q = z.fixed_rows::<4>(0).into_owned();
         let v = z.fixed_rows::<3>(4).into_owned();
         let w = z.fixed_rows::<3>(7).into_owned();
         let r = so3::rotation(&q);
-        let rt = r.transpose();
-        let vb = rt * v;
-        let f = Vector3::new(0.0, 0.0, wr.thrust) + wr.a_fv * vb + wr.a_fw * w;
-        let m = wr.moment_u + wr.a_mv * vb + wr.a_mw * w;
-        let dv = Vector3::new(0.0, 0.0, -p.gravity) + self.inv_mass * (r * f);
+        let c0 = r.column(0).into_owned();
+        let c1 = r.column(1).into_owned();
+        let vbx = c0.dot(&v);
+        let vby = c1.dot(&v);
+        let (f, m) = wr.eval(vbx, vby, w.z);
+        let rf = r * f;
+        let dv = Vector3::new(0.0, 0.0, -p.gravity) + self.inv_mass * rf;
         let jw = self.inertia.component_mul(&w);
         let dw = self.inv_inertia.component_mul(&(m - w.cross(&jw)));
         let xi = so3::xi(&q);
         let dq = 0.5 * (xi * w);
+        let a = &mut jac.a;
+        let im = self.inv_mass;
+        let ji = &self.inv_inertia;
 
-        // q' rows.
-        a.fixed_view_mut::<4, 4>(0, 0)
-            .copy_from(&(0.5 * so3::omega_right(&w)));
-        a.fixed_view_mut::<4, 3>(0, 4).fill(0.0);
-        a.fixed_view_mut::<4, 3>(0, 7).copy_from(&(0.5 * xi));
+        // q' = ½ Ω(ω) q = ½ Ξ(q) ω (the v columns stay zero).
+        let om = so3::omega_right(&w);
+        for i in 0..4 {
+            for j in 0..4 {
+                a[i][j] = 0.5 * om[(i, j)];
+            }
+            for j in 0..3 {
+                a[i][7 + j] = 0.5 * xi[(i, j)];
+            }
+        }
 
-        // v' rows.
-        let dvb_dq: Matrix3x4<f64> = so3::d_rotate_transpose_dq(&q, &v);
-        let ra_fv = r * wr.a_fv;
-        let dvq = self.inv_mass * (so3::d_rotate_dq(&q, &f) + ra_fv * dvb_dq);
-        a.fixed_view_mut::<3, 4>(4, 0).copy_from(&dvq);
-        a.fixed_view_mut::<3, 3>(4, 4)
-            .copy_from(&(self.inv_mass * (ra_fv * rt)));
-        a.fixed_view_mut::<3, 3>(4, 7)
-            .copy_from(&(self.inv_mass * (r * wr.a_fw)));
-
-        // ω' rows.
-        let jinv = Matrix3::from_diagonal(&self.inv_inertia);
-        let ja_mv = jinv * wr.a_mv;
-        a.fixed_view_mut::<3, 4>(7, 0).copy_from(&(ja_mv * dvb_dq));
-        a.fixed_view_mut::<3, 3>(7, 4).copy_from(&(ja_mv * rt));
+        // ∂(v_bx, v_by)/∂q: the first two rows of ∂(Rᵀ v)/∂q.
+        let wq = so3::d_rotate_transpose_dq(&q, &v);
+        // ∂(R F)/∂q at fixed F.
+        let drf = so3::d_rotate_dq(&q, &f);
+        let (alpha, beta) = (wr.alpha, wr.beta);
+        let [cdx, cdy] = wr.cd_rho;
+        let [msx, msy] = wr.mu_rho_s;
+        // ∂M/∂(v_bx, v_by), rows x, y, z.
+        let dm_dvb = [[-beta, 0.0], [0.0, -beta], [cdy, -cdx]];
+        // R ∂F/∂ω_z.
+        let rfw = cdy * c0 - cdx * c1;
+        for i in 0..3 {
+            // v' rows: m v' = R F.
+            for j in 0..4 {
+                a[4 + i][j] =
+                    im * (drf[(i, j)] - alpha * (c0[i] * wq[(0, j)] + c1[i] * wq[(1, j)]));
+            }
+            for j in 0..3 {
+                a[4 + i][4 + j] = -im * alpha * (c0[i] * c0[j] + c1[i] * c1[j]);
+            }
+            a[4 + i][7] = 0.0;
+            a[4 + i][8] = 0.0;
+            a[4 + i][9] = im * rfw[i];
+            // ω' rows through the body air velocity.
+            let [d0, d1] = dm_dvb[i];
+            for j in 0..4 {
+                a[7 + i][j] = ji[i] * (d0 * wq[(0, j)] + d1 * wq[(1, j)]);
+            }
+            for j in 0..3 {
+                a[7 + i][4 + j] = ji[i] * (d0 * c0[j] + d1 * c1[j]);
+            }
+        }
+        // ω' rows in ω: ∂M/∂ω (ω_z column only) − ([ω]× J − [Jω]×).
         let gyro = so3::skew(&w) * Matrix3::from_diagonal(&self.inertia) - so3::skew(&jw);
-        a.fixed_view_mut::<3, 3>(7, 7)
-            .copy_from(&(jinv * (wr.a_mw - gyro)));
+        let dm_dwz = [msy, -msx, -wr.k_zz];
+        for i in 0..3 {
+            for j in 0..3 {
+                let dm = if j == 2 { dm_dwz[i] } else { 0.0 };
+                a[7 + i][7 + j] = ji[i] * (dm - gyro[(i, j)]);
+            }
+        }
 
-        // Control columns (rows v', ω').
+        // Control columns.
         let (cd, mu, km, kf) = (
             p.rotor_drag_coefficient,
             p.rolling_moment_coefficient,
             p.moment_constant,
             p.thrust_coefficient,
         );
-        let ez = Vector3::z();
-        for (i, (&ri, &s)) in self.rotors.iter().zip(&ROTOR_SPIN).enumerate() {
-            let ai = vb + w.cross(&ri);
-            let pai = Vector3::new(ai[0], ai[1], 0.0);
-            let two_kf_u = 2.0 * kf * wr.u[i];
-            let df = two_kf_u * ez - cd * pai;
-            let dm = two_kf_u * (ri.cross(&ez) - s * km * ez) - cd * ri.cross(&pai) - mu * s * pai;
-            b.fixed_view_mut::<3, 1>(0, i)
-                .copy_from(&(self.inv_mass * (r * df)));
-            b.fixed_view_mut::<3, 1>(3, i)
-                .copy_from(&self.inv_inertia.component_mul(&dm));
+        for (i, (ri, &s)) in self.rotors.iter().zip(&ROTOR_SPIN).enumerate() {
+            // In-plane air velocity at the rotor: v_b + ω × rᵢ, projected.
+            let pax = vbx - w.z * ri.y;
+            let pay = vby + w.z * ri.x;
+            let t2 = 2.0 * kf * wr.u[i];
+            let df = Vector3::new(-cd * pax, -cd * pay, t2);
+            let dm = Vector3::new(
+                t2 * ri.y - mu * s * pax,
+                -t2 * ri.x - mu * s * pay,
+                -t2 * s * km - cd * (ri.x * pay - ri.y * pax),
+            );
+            let dvu = im * (r * df);
+            for k in 0..3 {
+                jac.b[k][i] = dvu[k];
+                jac.b[3 + k][i] = ji[k] * dm[k];
+            }
         }
 
         let mut k = Reduced::zeros();
         k.fixed_rows_mut::<4>(0).copy_from(&dq);
         k.fixed_rows_mut::<3>(4).copy_from(&dv);
         k.fixed_rows_mut::<3>(7).copy_from(&dw);
-        k
-    }
-
-    /// `K = A S + [0 | B]` for one stage.
-    #[inline]
-    fn stage_sensitivity(a: &SMatrix<f64, 10, 10>, b: &SMatrix<f64, 6, 4>, s: &Sens) -> Sens {
-        let mut k = a * s;
-        let mut kb = k.fixed_view_mut::<6, 4>(4, 9);
-        kb += b;
         k
     }
 
@@ -747,32 +867,54 @@ impl Dynamics<13, 12, 4> for Quadrotor {
         let z0 = x0.fixed_rows::<10>(index::ORIENTATION).into_owned();
         let q0 = orientation_wxyz(&x0);
 
-        // Initial sensitivities to [dθ, dv, dω, du].
-        let mut s0 = Sens::zeros();
-        s0.fixed_view_mut::<4, 3>(0, 0)
-            .copy_from(&(0.5 * so3::xi(&q0)));
+        // Initial sensitivities to [dθ, dv, dω, du]: dq = ½ Ξ(q) dθ.
+        let mut s0: Sens = [[0.0; NDIR]; 10];
+        let xi0 = so3::xi(&q0);
+        for (i, row) in s0.iter_mut().enumerate().take(4) {
+            for j in 0..3 {
+                row[j] = 0.5 * xi0[(i, j)];
+            }
+        }
         for i in 0..3 {
-            s0[(4 + i, 3 + i)] = 1.0;
-            s0[(7 + i, 6 + i)] = 1.0;
+            s0[4 + i][3 + i] = 1.0;
+            s0[7 + i][6 + i] = 1.0;
         }
 
-        let mut a = SMatrix::<f64, 10, 10>::zeros();
-        let mut b = SMatrix::<f64, 6, 4>::zeros();
+        let mut jac = StageJacobian {
+            a: [[0.0; 10]; 10],
+            b: [[0.0; 4]; 6],
+        };
+        // s_end = S₀ + h/6 (K₁ + 2K₂ + 2K₃ + K₄); sp = h/6 Σ wᵢ Sᵢ[v rows]
+        // (from p₊ = p + h/6 Σ wᵢ vᵢ).
+        let mut s_end = s0;
+        let mut sp = [[0.0; NDIR]; 3];
+        let add_p = |sp: &mut [[f64; NDIR]; 3], c: f64, s: &Sens| {
+            for i in 0..3 {
+                axpy(&mut sp[i], c, &s[4 + i]);
+            }
+        };
+        let mut sa: Sens = [[0.0; NDIR]; 10];
+        let mut sb: Sens = [[0.0; NDIR]; 10];
 
-        let k1 = self.reduced_derivative_jac(&wr, &z0, &mut a, &mut b);
-        let dk1 = Self::stage_sensitivity(&a, &b, &s0);
+        let k1 = self.reduced_derivative_jac(&wr, &z0, &mut jac);
+        add_p(&mut sp, h / 6.0, &s0);
+        stage_update(&jac, &s0, &s0, h / 6.0, &mut s_end, 0.5 * h, &mut sa);
+
         let z2 = z0 + 0.5 * h * k1;
-        let s2 = s0 + (0.5 * h) * dk1;
-        let k2 = self.reduced_derivative_jac(&wr, &z2, &mut a, &mut b);
-        let dk2 = Self::stage_sensitivity(&a, &b, &s2);
+        let k2 = self.reduced_derivative_jac(&wr, &z2, &mut jac);
+        add_p(&mut sp, h / 3.0, &sa);
+        stage_update(&jac, &sa, &s0, h / 3.0, &mut s_end, 0.5 * h, &mut sb);
+
         let z3 = z0 + 0.5 * h * k2;
-        let s3 = s0 + (0.5 * h) * dk2;
-        let k3 = self.reduced_derivative_jac(&wr, &z3, &mut a, &mut b);
-        let dk3 = Self::stage_sensitivity(&a, &b, &s3);
+        let k3 = self.reduced_derivative_jac(&wr, &z3, &mut jac);
+        add_p(&mut sp, h / 3.0, &sb);
+        stage_update(&jac, &sb, &s0, h / 3.0, &mut s_end, h, &mut sa);
+
         let z4 = z0 + h * k3;
-        let s4 = s0 + h * dk3;
-        let k4 = self.reduced_derivative_jac(&wr, &z4, &mut a, &mut b);
-        let dk4 = Self::stage_sensitivity(&a, &b, &s4);
+        let k4 = self.reduced_derivative_jac(&wr, &z4, &mut jac);
+        add_p(&mut sp, h / 6.0, &sa);
+        // The last stage's `next` is not needed; reuse `sb` as scratch.
+        stage_update(&jac, &sa, &s0, h / 6.0, &mut s_end, 0.0, &mut sb);
 
         let vel = |z: &Reduced| z.fixed_rows::<3>(4).into_owned();
         let dp = vel(&z0) + 2.0 * vel(&z2) + 2.0 * vel(&z3) + vel(&z4);
@@ -783,35 +925,36 @@ impl Dynamics<13, 12, 4> for Quadrotor {
             .copy_from(&(z0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)));
         let norm = Self::finish(&mut out, &q0);
 
-        let s_end = s0 + (h / 6.0) * (dk1 + 2.0 * dk2 + 2.0 * dk3 + dk4);
-        let sp = (h / 6.0)
-            * (s0.fixed_rows::<3>(4)
-                + 2.0 * s2.fixed_rows::<3>(4)
-                + 2.0 * s3.fixed_rows::<3>(4)
-                + s4.fixed_rows::<3>(4));
-        // Output rotation block: dθ₊ = (2/|q̃|) Im(q₊* ⊗ dq̃).
+        // Output rotation rows: dθ₊ = (2/|q̃|) Im(q₊* ⊗ dq̃) = G dq̃.
         let g = match norm {
             Some(n) => (2.0 / n) * so3::im_conj_left(&orientation_wxyz(&out)),
             None => Matrix3x4::zeros(),
         };
-        let sq = g * s_end.fixed_rows::<4>(0);
+        let mut sq = [[0.0; NDIR]; 3];
+        for i in 0..3 {
+            for j in 0..4 {
+                axpy(&mut sq[i], g[(i, j)], &s_end[j]);
+            }
+        }
 
+        // Assemble: tangent rows/columns [dp, dθ, dv, dω]; sensitivity
+        // columns [dθ, dv, dω, du] map to fx columns 3..12 and fu.
         fx.fill(0.0);
         for i in 0..3 {
             fx[(i, i)] = 1.0;
         }
-        fx.fixed_view_mut::<3, 9>(0, 3)
-            .copy_from(&sp.fixed_columns::<9>(0));
-        fx.fixed_view_mut::<3, 9>(3, 3)
-            .copy_from(&sq.fixed_columns::<9>(0));
-        fx.fixed_view_mut::<6, 9>(6, 3)
-            .copy_from(&s_end.fixed_view::<6, 9>(4, 0));
-        fu.fixed_view_mut::<3, 4>(0, 0)
-            .copy_from(&sp.fixed_columns::<4>(9));
-        fu.fixed_view_mut::<3, 4>(3, 0)
-            .copy_from(&sq.fixed_columns::<4>(9));
-        fu.fixed_view_mut::<6, 4>(6, 0)
-            .copy_from(&s_end.fixed_view::<6, 4>(4, 9));
+        let rows: [&[f64; NDIR]; 12] = [
+            &sp[0], &sp[1], &sp[2], &sq[0], &sq[1], &sq[2], &s_end[4], &s_end[5], &s_end[6],
+            &s_end[7], &s_end[8], &s_end[9],
+        ];
+        for (i, row) in rows.iter().enumerate() {
+            for c in 0..9 {
+                fx[(i, 3 + c)] = row[c];
+            }
+            for c in 0..4 {
+                fu[(i, c)] = row[9 + c];
+            }
+        }
         out
     }
 
