@@ -1,0 +1,1147 @@
+//! The training loop (Algorithm 1, reset-free), MPC-GPS's episodic loop and
+//! the evaluation of learned policies.
+
+use std::time::Instant;
+
+use nalgebra::{Cholesky, SMatrix, SVector, UnitQuaternion, Vector2, Vector3};
+use plato_dynamics::quadrotor::{self, State};
+use plato_dynamics::{Dynamics, Quadrotor};
+use plato_ilqg::{
+    ActionPrior, Ilqg, IlqgConfig, KlPrior, LinearGaussianPrior, Mpc, MpcStep, PriorTerm,
+    Recovery, gaussian_kl,
+};
+use plato_policy::{Dataset, GaussianMlp, Policy, TrainConfig};
+use plato_world::{Scene, SensorConfig, WorldConfig};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+
+use crate::config::{CommandConfig, ObservationKind, TrainerConfig};
+use crate::cost::TaskCost;
+use crate::error::AlgoError;
+use crate::method::{ActionSource, Method};
+use crate::observation::Observer;
+use crate::observer::{StepInfo, StepObserver};
+use crate::record::{EvalReport, IterationRecord};
+use crate::seeds::{Stream, derive};
+
+/// Motor speeds, rad/s.
+type Control = SVector<f64, 4>;
+/// A 4 × 4 covariance or precision.
+type Mat4 = SMatrix<f64, 4, 4>;
+/// The quadrotor MPC.
+type QuadMpc = Mpc<13, 12, 4>;
+type SendScene = Box<dyn Scene + Send + Sync>;
+
+/// A Gaussian over motor speeds.
+#[derive(Debug, Clone, Copy)]
+struct Gauss {
+    mean: Control,
+    covariance: Mat4,
+}
+
+impl From<&MpcStep<12, 4>> for Gauss {
+    fn from(s: &MpcStep<12, 4>) -> Self {
+        Gauss {
+            mean: s.mean,
+            covariance: s.covariance,
+        }
+    }
+}
+
+/// Builds the world of `config` with its seed replaced by `seed`.
+pub(crate) fn build_world(world: &WorldConfig, seed: u64) -> Result<SendScene, AlgoError> {
+    let mut w = *world;
+    match &mut w {
+        WorldConfig::Forest(c) => c.seed = seed,
+        WorldConfig::Canyon(c) => c.seed = seed,
+        WorldConfig::Switching(c) => c.seed = seed,
+    }
+    w.build()
+        .map_err(|e| AlgoError::config("TrainerConfig::world", e, "a valid WorldConfig"))
+}
+
+/// Whether the vehicle at `x` has failed: non-finite state, collision of the
+/// collision sphere with an obstacle or the ground, or leaving the flight
+/// envelope.
+pub(crate) fn has_failed(scene: &dyn Scene, x: &State, config: &TrainerConfig) -> bool {
+    if x.iter().any(|v| !v.is_finite()) {
+        return true;
+    }
+    let p = quadrotor::position(x);
+    if p.z > config.envelope.max_height_m {
+        return true;
+    }
+    let track = scene.track_point(p.x);
+    if (p.y - track.y).abs() > config.envelope.max_lateral_m {
+        return true;
+    }
+    scene.collides(&p, config.cost.vehicle_radius_m)
+}
+
+/// A level state at `p` flying at velocity `v` (m/s), no rotation rate.
+fn cruise_state(p: &Vector3<f64>, v: &Vector3<f64>) -> State {
+    quadrotor::state_from_parts(p, &UnitQuaternion::identity(), v, &Vector3::zeros())
+}
+
+/// A collision-free cruise state near `x` (m along the track) at the target
+/// height, searching further along the track (1 m steps, 50 tries) if needed.
+fn safe_state_near(
+    scene: &dyn Scene,
+    x: f64,
+    config: &TrainerConfig,
+    command: Option<&Vector2<f64>>,
+) -> Result<State, AlgoError> {
+    let h = config.cost.target_height_m;
+    let clearance = config.reset.clearance_m.min(h * 0.999);
+    for k in 0..50 {
+        if let Some(p) = scene.free_position(x + k as f64, h, clearance) {
+            let v = match command {
+                Some(c) => Vector3::new(c.x, c.y, 0.0),
+                None => config.cost.target_velocity(scene, &p),
+            };
+            return Ok(cruise_state(&p, &v));
+        }
+    }
+    Err(AlgoError::NoFreePosition {
+        x_m: x,
+        height_m: h,
+        clearance_m: clearance,
+    })
+}
+
+/// Draws `N(0, I)` into a 4-vector.
+fn normal4(rng: &mut ChaCha8Rng) -> Control {
+    Control::from_fn(|_, _| StandardNormal.sample(rng))
+}
+
+/// `mean + L z` with `L Lᵀ = covariance` (the mean if not SPD).
+fn sample(g: &Gauss, z: &Control) -> Control {
+    match Cholesky::new(g.covariance) {
+        Some(c) => {
+            let s = g.mean + c.l() * z;
+            if s.iter().all(|v| v.is_finite()) { s } else { g.mean }
+        }
+        None => g.mean,
+    }
+}
+
+/// Precision of a label (`covariance⁻¹`), if the covariance is SPD and
+/// the result finite.
+fn precision_of(covariance: &Mat4) -> Option<Mat4> {
+    let sym = (covariance + covariance.transpose()) * 0.5;
+    let inv = Cholesky::new(sym)?.inverse();
+    let inv = (inv + inv.transpose()) * 0.5;
+    inv.iter().all(|v| v.is_finite()).then_some(inv)
+}
+
+/// User velocity command state.
+#[derive(Debug, Clone, Copy)]
+struct CommandState {
+    value: Vector2<f64>,
+    held_s: f64,
+}
+
+impl CommandState {
+    fn sample(c: &CommandConfig, rng: &mut ChaCha8Rng) -> Self {
+        let f = if c.forward_max_m_s > c.forward_min_m_s {
+            rng.random_range(c.forward_min_m_s..=c.forward_max_m_s)
+        } else {
+            c.forward_min_m_s
+        };
+        let s = if c.sideways_max_m_s > 0.0 {
+            rng.random_range(-c.sideways_max_m_s..=c.sideways_max_m_s)
+        } else {
+            0.0
+        };
+        CommandState {
+            value: Vector2::new(f, s),
+            held_s: 0.0,
+        }
+    }
+
+    /// Advances by `dt` at velocity `v`; resamples when reached or held too long.
+    fn update(&mut self, c: &CommandConfig, v: &Vector3<f64>, dt: f64, rng: &mut ChaCha8Rng) {
+        self.held_s += dt;
+        let err = (Vector2::new(v.x, v.y) - self.value).norm();
+        if err < c.reached_tolerance_m_s || self.held_s >= c.max_hold_s {
+            *self = CommandState::sample(c, rng);
+        }
+    }
+}
+
+/// [`KlPrior`] view of a [`LinearGaussianPrior`] starting at knot `offset`
+/// (MPC-GPS: knot `k` of the horizon at episode step `t` is knot `t + k` of
+/// the previous rollout).
+struct Offset<'a> {
+    prior: &'a LinearGaussianPrior<13, 12, 4>,
+    offset: usize,
+}
+
+impl KlPrior<13, 12, 4> for Offset<'_> {
+    #[inline]
+    fn term(&self, knot: usize) -> Option<PriorTerm<'_, 13, 12, 4>> {
+        self.prior.term(knot + self.offset)
+    }
+}
+
+/// A recorded MPC-GPS rollout of one condition.
+#[derive(Debug, Clone, Default)]
+struct Rollout {
+    states: Vec<State>,
+    /// Observations, flat (`states.len() × dim`).
+    observations: Vec<f64>,
+}
+
+/// One MPC-GPS condition: a fixed world and start state.
+#[derive(Debug, Clone)]
+struct Condition {
+    world_seed: u64,
+    previous: Rollout,
+}
+
+/// Per-iteration counters.
+#[derive(Debug, Clone, Copy, Default)]
+struct Tally {
+    steps: usize,
+    crashes: usize,
+    learner_steps: usize,
+    cost_sum: f64,
+    kl_sum: f64,
+    kl_count: usize,
+    failures: usize,
+}
+
+/// The training flight (reset-free) or the current episode (MPC-GPS).
+struct Flight {
+    scene: SendScene,
+    x: State,
+    command: Option<CommandState>,
+}
+
+/// PLATO and its baselines, trained on one continuous, reset-free flight
+/// (Algorithm 1 of the paper), or episodically for MPC-GPS.
+///
+/// # Algorithm 1
+///
+/// ```text
+/// D ← ∅; π_θ ← untrained network
+/// for i = 0 … N−1:                              (iteration: flight_time_s of flight)
+///     for t = 0 … T−1:                          (control steps of dt = 0.03 s)
+///         o_t ← observation of x_t (noisy)
+///         solve the controllers the method needs at x_t:
+///             π*  = MPC(J)                      (no prior)
+///             π_λ = MPC(J + λ KL(π ‖ π_θ(·|o_t)))  (ActionPrior on the first control)
+///         u_t ← sample of the executed controller (method table) + control noise, clamped
+///         D ← D ∪ {(o_t, μ_label(x_t), Σ_label⁻¹)}
+///         x_{t+1} ← f(x_t, u_t)
+///         on failure (collision, ground, envelope, non-finite): count a crash and put the
+///         vehicle back at a safe cruise state reset.advance_m further along the track
+///     π_θ ← fit(π_θ, D)                         (warm-started; covariance = mean precision⁻¹)
+///     evaluate π_θ (EvalConfig) → IterationRecord i
+/// ```
+///
+/// The flight continues across iterations (the vehicle's state is kept; only
+/// the network training happens "between" steps). The MPC warm starts are
+/// kept across steps and iterations and dropped at every crash reset.
+///
+/// # Details
+///
+/// * The world is streamed: [`Scene::advance`] is called with the vehicle's
+///   position before every step.
+/// * Executed action: `u = μ + L z + σ_u n` (`L Lᵀ = Σ` of the executed
+///   controller, `z, n ~ N(0, I)`), clamped into the motor box; with
+///   `sample_actions = false` the `L z` term is dropped. Both `z` and `n` are
+///   drawn at every step whatever the method, so all methods consume the
+///   action stream identically (DAgger's mixture draws use their own
+///   stream).
+/// * Labels: `(o_t, μ, Σ⁻¹)` of the label controller. A step whose label
+///   MPC fell back to the nominal control ([`Recovery::Nominal`]) or whose
+///   covariance is not positive definite is not labelled.
+/// * The learner is queried only when needed (DAgger variants every step,
+///   PLATO when `λ > 0` and the learner has been fitted); querying does not
+///   consume randomness. Before the first fit the learner is treated as
+///   uninformative (no KL terms), so iteration 0 of every method collects
+///   supervised data with `π*`.
+/// * With `label_from_teacher_plan` (default), PLATO's `π*` is solved by a
+///   separate iLQG from the adaptive teacher's plan of the same step
+///   (`label_iterations` iterations); if that solve fails, the expert MPC
+///   (own warm start, recovery ladder) is used and the failure counted.
+/// * MPC-GPS ([`Method::MpcGps`]): each iteration runs one episode per
+///   condition `c` (a world seeded from `(seed, c)`, a fixed start state at
+///   x = 0), each `flight_time_s / conditions` long, ending early at a
+///   crash. At episode step `t` the MPC minimises
+///   `J + λ Σ_k KL(π_k ‖ π̄_{t+k})` over the whole horizon, where
+///   `π̄_s(u|x) = N(μ_θ(ō_s) + K_s (x ⊖ x̄_s), Σ_θ)` is the current learner
+///   linearised around the previous iteration's rollout `(x̄_s, ō_s)` of the
+///   same condition: `K_s = ∂μ_θ/∂o · ∂o/∂x` through the state-determined
+///   part of the observation (orientation, velocities), the sensor part held
+///   at its recorded value. That MPC's controller is both executed and the
+///   label. Simplifications relative to Zhang et al. (2016): fixed `λ` (no
+///   dual-variable adaptation), one rollout per condition per iteration, the
+///   learner linearised analytically instead of fitted to samples, and the
+///   sensor's dependence on the state ignored in `K_s`.
+pub struct Trainer {
+    config: TrainerConfig,
+    method: Method,
+    seed: u64,
+    quad: Quadrotor,
+    observer: Observer,
+    policy: GaussianMlp<4>,
+    dataset: Dataset<4>,
+    fits: usize,
+    iteration: usize,
+    flight: Option<Flight>,
+    expert: QuadMpc,
+    teacher: QuadMpc,
+    label_solver: Ilqg<13, 12, 4>,
+    label_failures: usize,
+    rng_action: ChaCha8Rng,
+    rng_obs: ChaCha8Rng,
+    rng_mix: ChaCha8Rng,
+    rng_cmd: ChaCha8Rng,
+    obs: Vec<f64>,
+    conditions: Vec<Condition>,
+    hover: Control,
+    last_loss: f64,
+}
+
+impl std::fmt::Debug for Trainer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trainer")
+            .field("method", &self.method)
+            .field("seed", &self.seed)
+            .field("iteration", &self.iteration)
+            .field("dataset_size", &self.dataset.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Trainer {
+    /// A trainer for `method` with `config`, every random stream derived
+    /// from `seed` (world, network initialisation, minibatch shuffling,
+    /// action and observation noise, mixture draws, commands, evaluation).
+    ///
+    /// # Errors
+    /// [`AlgoError::InvalidConfig`] naming the first invalid field, or
+    /// [`AlgoError::NoFreePosition`] if the world has no start position.
+    pub fn new(config: TrainerConfig, method: Method, seed: u64) -> Result<Self, AlgoError> {
+        config.validate()?;
+        method.validate()?;
+        let quad = Quadrotor::new(config.quadrotor)
+            .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
+        let command_dim = if config.commands.is_some() { 2 } else { 0 };
+        let observer = Observer::new(
+            &config.observation,
+            command_dim,
+            config.noise.proprioceptive,
+        )?;
+        let dim = observer.dim();
+        let mut mlp = config.policy.clone();
+        mlp.seed = derive(seed, Stream::NetworkInit, 0, 0);
+        let policy = GaussianMlp::new(dim, mlp)
+            .map_err(|e| AlgoError::config("TrainerConfig::policy", e, "a valid MlpConfig"))?;
+        let dataset = Dataset::new(dim).map_err(|e| AlgoError::component("plato-policy", e))?;
+        let t = &config.teacher;
+        let mk_mpc = || {
+            Mpc::new(t.horizon, t.mpc)
+                .map_err(|e| AlgoError::config("TeacherConfig::mpc", e, "a valid MpcConfig"))
+        };
+        let label_config = IlqgConfig {
+            max_iterations: t.label_iterations,
+            ..t.mpc.solver
+        };
+        let label_solver = Ilqg::new(t.horizon, label_config)
+            .map_err(|e| AlgoError::config("TeacherConfig::mpc", e, "a valid IlqgConfig"))?;
+        let conditions = match method {
+            Method::MpcGps { conditions, .. } => (0..conditions)
+                .map(|c| Condition {
+                    world_seed: derive(seed, Stream::GpsWorld, c as u64, 0),
+                    previous: Rollout::default(),
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        let hover = quad.hover_control();
+        let mut trainer = Trainer {
+            expert: mk_mpc()?,
+            teacher: mk_mpc()?,
+            label_solver,
+            label_failures: 0,
+            quad,
+            observer,
+            policy,
+            dataset,
+            fits: 0,
+            iteration: 0,
+            flight: None,
+            rng_action: ChaCha8Rng::seed_from_u64(derive(seed, Stream::Action, 0, 0)),
+            rng_obs: ChaCha8Rng::seed_from_u64(derive(seed, Stream::ObservationNoise, 0, 0)),
+            rng_mix: ChaCha8Rng::seed_from_u64(derive(seed, Stream::Mixture, 0, 0)),
+            rng_cmd: ChaCha8Rng::seed_from_u64(derive(seed, Stream::Command, 0, 0)),
+            obs: vec![0.0; dim],
+            conditions,
+            hover,
+            last_loss: 0.0,
+            config,
+            method,
+            seed,
+        };
+        if !method.is_episodic() {
+            let scene = build_world(&trainer.config.world, derive(seed, Stream::World, 0, 0))?;
+            trainer.flight = Some(trainer.new_flight(scene)?);
+        }
+        Ok(trainer)
+    }
+
+    /// Starts a flight in `scene` at the track's start.
+    fn new_flight(&mut self, mut scene: SendScene) -> Result<Flight, AlgoError> {
+        let command = self
+            .config
+            .commands
+            .map(|c| CommandState::sample(&c, &mut self.rng_cmd));
+        let x = safe_state_near(
+            scene.as_ref(),
+            0.0,
+            &self.config,
+            command.as_ref().map(|c| &c.value),
+        )?;
+        scene.advance(&quadrotor::position(&x));
+        self.expert.reset();
+        self.teacher.reset();
+        Ok(Flight { scene, x, command })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrainerConfig {
+        &self.config
+    }
+
+    /// The method.
+    pub fn method(&self) -> &Method {
+        &self.method
+    }
+
+    /// The run's seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Index of the next iteration to run (iterations done so far).
+    pub fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    /// The learner `π_θ`.
+    pub fn policy(&self) -> &GaussianMlp<4> {
+        &self.policy
+    }
+
+    /// The aggregated dataset `D`.
+    pub fn dataset(&self) -> &Dataset<4> {
+        &self.dataset
+    }
+
+    /// Current true state of the training flight (`None` for MPC-GPS
+    /// between episodes).
+    pub fn state(&self) -> Option<&State> {
+        self.flight.as_ref().map(|f| &f.x)
+    }
+
+    /// Observation length of the learner.
+    pub fn observation_dim(&self) -> usize {
+        self.obs.len()
+    }
+
+    /// Runs all remaining iterations and returns their records.
+    ///
+    /// # Errors
+    /// As [`run_iteration`](Self::run_iteration).
+    pub fn run(
+        &mut self,
+        observer: &mut dyn StepObserver,
+    ) -> Result<Vec<IterationRecord>, AlgoError> {
+        let mut out = Vec::with_capacity(self.config.iterations.saturating_sub(self.iteration));
+        while self.iteration < self.config.iterations {
+            out.push(self.run_iteration(observer)?);
+        }
+        Ok(out)
+    }
+
+    /// Runs one iteration: the training flight (or MPC-GPS episodes), the
+    /// fit of the learner on the aggregated dataset, and the evaluation of
+    /// the new learner. Iterations past `config.iterations` keep the last
+    /// `β`.
+    ///
+    /// # Errors
+    /// [`AlgoError::NoFreePosition`] if no reset position exists;
+    /// [`AlgoError::Component`] if the learner's fit fails (e.g. diverges).
+    pub fn run_iteration(
+        &mut self,
+        observer: &mut dyn StepObserver,
+    ) -> Result<IterationRecord, AlgoError> {
+        let started = Instant::now();
+        let i = self.iteration;
+        let beta = self.method.beta(i, self.config.iterations);
+        let failures_before = self.expert.failures() + self.teacher.failures() + self.label_failures;
+        let mut tally = Tally::default();
+        if self.method.is_episodic() {
+            self.run_episodes(i, observer, &mut tally)?;
+        } else {
+            let steps = self.steps_per(self.config.flight_time_s);
+            for step in 0..steps {
+                self.training_step(i, step, beta, None, observer, &mut tally)?;
+            }
+        }
+        tally.failures =
+            self.expert.failures() + self.teacher.failures() + self.label_failures - failures_before;
+        let loss = self.fit(i)?;
+        let eval = evaluate_policy(&self.policy, &self.config, self.seed, i)?;
+        self.iteration += 1;
+        let n = tally.steps.max(1) as f64;
+        Ok(IterationRecord {
+            method: self.method.name(),
+            seed: self.seed,
+            iteration: i,
+            beta,
+            training_crashes: tally.crashes,
+            training_steps: tally.steps,
+            learner_fraction: tally.learner_steps as f64 / n,
+            mean_task_cost: tally.cost_sum / n,
+            mttf_s: eval.mttf_s,
+            mttf_std_s: eval.mttf_std_s,
+            eval_flight_times_s: eval.flight_times_s,
+            eval_distances_m: eval.distances_m,
+            eval_completed: eval.completed,
+            dataset_size: self.dataset.len(),
+            mean_teacher_kl: if tally.kl_count > 0 {
+                tally.kl_sum / tally.kl_count as f64
+            } else {
+                0.0
+            },
+            mpc_failures: tally.failures,
+            training_loss: loss,
+            wall_time_s: started.elapsed().as_secs_f64(),
+        })
+    }
+
+    fn steps_per(&self, seconds: f64) -> usize {
+        ((seconds / self.quad.dt()).round() as usize).max(1)
+    }
+
+    /// Fits the learner on the aggregated dataset (warm-started).
+    fn fit(&mut self, iteration: usize) -> Result<f64, AlgoError> {
+        if self.dataset.is_empty() {
+            return Ok(self.last_loss);
+        }
+        let cfg = TrainConfig {
+            seed: derive(self.seed, Stream::Shuffle, iteration as u64, 0),
+            ..self.config.training.clone()
+        };
+        let report = self
+            .policy
+            .fit(&self.dataset, &cfg)
+            .map_err(|e| AlgoError::component("plato-policy", e))?;
+        self.fits += 1;
+        self.last_loss = if report.final_loss.is_finite() {
+            report.final_loss
+        } else {
+            self.last_loss
+        };
+        Ok(self.last_loss)
+    }
+
+    /// MPC-GPS: one episode per condition from its fixed start.
+    fn run_episodes(
+        &mut self,
+        iteration: usize,
+        observer: &mut dyn StepObserver,
+        tally: &mut Tally,
+    ) -> Result<(), AlgoError> {
+        let Method::MpcGps { lambda, conditions } = self.method else {
+            return Ok(());
+        };
+        let steps = self.steps_per(self.config.flight_time_s / conditions as f64);
+        let mut step_index = 0;
+        for c in 0..conditions {
+            let scene = build_world(&self.config.world, self.conditions[c].world_seed)?;
+            // The same command sequence in every episode of a condition.
+            self.rng_cmd = ChaCha8Rng::seed_from_u64(derive(
+                self.seed,
+                Stream::Command,
+                c as u64 + 1,
+                0,
+            ));
+            let flight = self.new_flight(scene)?;
+            self.flight = Some(flight);
+            let prior = if lambda > 0.0 && self.fits > 0 {
+                self.linearise(&self.conditions[c].previous)?
+            } else {
+                None
+            };
+            let mut rollout = Rollout {
+                states: Vec::with_capacity(steps),
+                observations: Vec::with_capacity(steps * self.obs.len()),
+            };
+            for t in 0..steps {
+                if let Some(f) = &self.flight {
+                    rollout.states.push(f.x);
+                }
+                let gps = prior.as_ref().map(|p| (p, t, lambda));
+                let crashed =
+                    self.training_step(iteration, step_index, 0.0, gps, observer, tally)?;
+                rollout.observations.extend_from_slice(&self.obs);
+                step_index += 1;
+                if crashed {
+                    break;
+                }
+            }
+            self.conditions[c].previous = rollout;
+        }
+        self.flight = None;
+        Ok(())
+    }
+
+    /// The learner linearised along a recorded rollout (MPC-GPS).
+    fn linearise(
+        &self,
+        rollout: &Rollout,
+    ) -> Result<Option<LinearGaussianPrior<13, 12, 4>>, AlgoError> {
+        let n = rollout.states.len();
+        let d = self.obs.len();
+        if n == 0 || rollout.observations.len() != n * d {
+            return Ok(None);
+        }
+        let pdim = self.observer.proprioceptive_dim();
+        let mut jac = vec![0.0; 4 * d];
+        let mut means = Vec::with_capacity(n);
+        let mut gains = Vec::with_capacity(n);
+        let mut covs = Vec::with_capacity(n);
+        let cov = self.policy.covariance();
+        for (t, x) in rollout.states.iter().enumerate() {
+            let o = &rollout.observations[t * d..(t + 1) * d];
+            let act = self
+                .policy
+                .mean_jacobian_to_slice(o, &mut jac)
+                .map_err(|e| AlgoError::component("plato-policy", e))?;
+            let jo = self.observer.state_jacobian(x);
+            let mut k = SMatrix::<f64, 4, 12>::zeros();
+            for j in 0..pdim {
+                for r in 0..4 {
+                    let a = jac[j * 4 + r];
+                    if a != 0.0 {
+                        for col in 0..12 {
+                            k[(r, col)] += a * jo[(j, col)];
+                        }
+                    }
+                }
+            }
+            means.push(act.mean);
+            gains.push(k);
+            covs.push(cov);
+        }
+        LinearGaussianPrior::new(means, gains, rollout.states.clone(), covs)
+            .map(Some)
+            .map_err(|e| AlgoError::component("plato-ilqg", e))
+    }
+
+    /// One control step of a training flight. Returns whether it crashed.
+    fn training_step(
+        &mut self,
+        iteration: usize,
+        step: usize,
+        beta: f64,
+        gps: Option<(&LinearGaussianPrior<13, 12, 4>, usize, f64)>,
+        observer: &mut dyn StepObserver,
+        tally: &mut Tally,
+    ) -> Result<bool, AlgoError> {
+        let Trainer {
+            config,
+            method,
+            quad,
+            observer: obs_builder,
+            policy,
+            dataset,
+            fits,
+            flight,
+            expert,
+            teacher,
+            label_solver,
+            label_failures,
+            rng_action,
+            rng_obs,
+            rng_mix,
+            rng_cmd,
+            obs,
+            hover,
+            ..
+        } = self;
+        let Some(flight) = flight.as_mut() else {
+            return Ok(false);
+        };
+        let x = flight.x;
+        let p = quadrotor::position(&x);
+        flight.scene.advance(&p);
+        let scene: &dyn Scene = flight.scene.as_ref();
+
+        // Target velocity and the task cost.
+        let command_values = flight.command.map(|c| [c.value.x, c.value.y]);
+        let target = match &flight.command {
+            Some(c) => Vector3::new(c.value.x, c.value.y, 0.0),
+            None => config.cost.target_velocity(scene, &p),
+        };
+        let cost = TaskCost::from_valid(scene, config.cost, *hover, target);
+
+        // Observation (always built: same noise consumption for every method).
+        let cmd: &[f64] = match &command_values {
+            Some(c) => c,
+            None => &[],
+        };
+        obs_builder.build(scene, &x, cmd, rng_obs, obs)?;
+
+        let fitted = *fits > 0;
+        let lambda = method.lambda();
+        let (uses_prior, mixes) = match method {
+            Method::Supervised => (false, false),
+            Method::Dagger { .. } => (false, true),
+            Method::DaggerCoaching { .. } => (fitted && lambda > 0.0, true),
+            Method::Plato { .. } => (fitted && lambda > 0.0, false),
+            Method::MpcGps { .. } => (gps.is_some(), false),
+        };
+        let learner = if (uses_prior && !matches!(method, Method::MpcGps { .. })) || mixes {
+            let a = policy
+                .act(obs)
+                .map_err(|e| AlgoError::component("plato-policy", e))?;
+            Some(Gauss {
+                mean: a.mean,
+                covariance: a.covariance,
+            })
+        } else {
+            None
+        };
+
+        // The controllers.
+        let mut expert_g: Option<Gauss> = None;
+        let mut adaptive_g: Option<Gauss> = None;
+        let mut label_ok = true;
+        let mut kl = None;
+        match method {
+            Method::Supervised | Method::Dagger { .. } => {
+                let e = expert.step(quad, &cost, &(), 0.0, &x);
+                label_ok = e.recovery != Some(Recovery::Nominal);
+                expert_g = Some((&e).into());
+            }
+            Method::DaggerCoaching { .. } => {
+                let e = expert.step(quad, &cost, &(), 0.0, &x);
+                expert_g = Some((&e).into());
+                if let (true, Some(l)) = (uses_prior, learner) {
+                    let a = adaptive_step(teacher, quad, &cost, &l, lambda, &x);
+                    label_ok = a.recovery != Some(Recovery::Nominal);
+                    kl = Some(gaussian_kl(&a.mean, &a.covariance, &l.mean, &l.covariance));
+                    adaptive_g = Some((&a).into());
+                } else {
+                    label_ok = e.recovery != Some(Recovery::Nominal);
+                }
+            }
+            Method::Plato { .. } => {
+                if let (true, Some(l)) = (uses_prior, learner) {
+                    let a = adaptive_step(teacher, quad, &cost, &l, lambda, &x);
+                    kl = Some(gaussian_kl(&a.mean, &a.covariance, &l.mean, &l.covariance));
+                    adaptive_g = Some((&a).into());
+                    let label = if config.teacher.label_from_teacher_plan {
+                        let plan = teacher.planned_controls();
+                        match label_solver.solve(quad, &cost, &(), 0.0, &x, Some(plan)) {
+                            Ok(sol)
+                                if sol.controls[0].iter().all(|v| v.is_finite())
+                                    && sol.covariances[0].iter().all(|v| v.is_finite()) =>
+                            {
+                                Some(Gauss {
+                                    mean: quad.clamp_control(&sol.controls[0]),
+                                    covariance: sol.covariances[0],
+                                })
+                            }
+                            _ => {
+                                *label_failures += 1;
+                                None
+                            }
+                        }
+                    } else {
+                        None
+                    };
+                    expert_g = Some(match label {
+                        Some(g) => g,
+                        None => {
+                            if config.teacher.label_from_teacher_plan {
+                                // Its warm start is stale: solve cold.
+                                expert.reset();
+                            }
+                            let e = expert.step(quad, &cost, &(), 0.0, &x);
+                            label_ok = e.recovery != Some(Recovery::Nominal);
+                            (&e).into()
+                        }
+                    });
+                } else {
+                    let e = expert.step(quad, &cost, &(), 0.0, &x);
+                    label_ok = e.recovery != Some(Recovery::Nominal);
+                    expert_g = Some((&e).into());
+                }
+            }
+            Method::MpcGps { .. } => {
+                if let Some((prior, t, lam)) = gps {
+                    let view = Offset { prior, offset: t };
+                    let a = teacher.step(quad, &cost, &view, lam, &x);
+                    label_ok = a.recovery != Some(Recovery::Nominal);
+                    if let Some(term) = view.term(0) {
+                        let pm = term.mean_at(quad, &x);
+                        kl = Some(gaussian_kl(&a.mean, &a.covariance, &pm, term.covariance));
+                    }
+                    adaptive_g = Some((&a).into());
+                } else {
+                    let e = teacher.step(quad, &cost, &(), 0.0, &x);
+                    label_ok = e.recovery != Some(Recovery::Nominal);
+                    expert_g = Some((&e).into());
+                }
+            }
+        }
+
+        // Which controller acts and which labels.
+        let (executed_src, executed) = match method {
+            Method::Supervised => (ActionSource::Expert, expert_g),
+            Method::Dagger { .. } | Method::DaggerCoaching { .. } => {
+                let draw: f64 = rng_mix.random();
+                if draw < beta {
+                    (ActionSource::Expert, expert_g)
+                } else {
+                    (ActionSource::Learner, learner)
+                }
+            }
+            Method::Plato { .. } | Method::MpcGps { .. } => match adaptive_g {
+                Some(a) => (ActionSource::Adaptive, Some(a)),
+                None => (ActionSource::Expert, expert_g),
+            },
+        };
+        let (label_src, label) = match method {
+            Method::Supervised | Method::Dagger { .. } | Method::Plato { .. } => {
+                (ActionSource::Expert, expert_g)
+            }
+            Method::DaggerCoaching { .. } | Method::MpcGps { .. } => match adaptive_g {
+                Some(a) => (ActionSource::Adaptive, Some(a)),
+                None => (ActionSource::Expert, expert_g),
+            },
+        };
+        let Some(executed) = executed else {
+            return Err(AlgoError::component(
+                "plato-algos",
+                "internal: no executed controller",
+            ));
+        };
+
+        // Execute.
+        let z = normal4(rng_action);
+        let n = normal4(rng_action);
+        let mut u = if config.sample_actions {
+            sample(&executed, &z)
+        } else {
+            executed.mean
+        };
+        u += n * config.noise.control_rad_s;
+        let u = quad.clamp_control(&u);
+        let u = if u.iter().all(|v| v.is_finite()) {
+            u
+        } else {
+            *hover
+        };
+        tally.cost_sum += {
+            use plato_ilqg::Cost;
+            let c = cost.stage_cost(0, &x, &u);
+            if c.is_finite() { c.min(1e12) } else { 1e12 }
+        };
+        if executed_src == ActionSource::Learner {
+            tally.learner_steps += 1;
+        }
+        if let Some(k) = kl.filter(|k| k.is_finite()) {
+            tally.kl_sum += k;
+            tally.kl_count += 1;
+        }
+
+        // Label.
+        let mut labelled = None;
+        if let Some(l) = label.filter(|_| label_ok)
+            && let Some(prec) = precision_of(&l.covariance)
+            && dataset.push(obs, l.mean, prec).is_ok()
+        {
+            labelled = Some(label_src);
+        }
+
+        // Step the vehicle.
+        let x_next = quad.step(&x, &u);
+        let crashed = has_failed(scene, &x_next, config);
+        tally.steps += 1;
+        {
+            let info = StepInfo {
+                iteration,
+                step,
+                state: &x,
+                observation: obs,
+                executed: executed_src,
+                control: &u,
+                labelled,
+                label_mean: labelled.and(label.as_ref().map(|g| &g.mean)),
+                learner_mean: learner.as_ref().map(|g| &g.mean),
+                expert_mean: expert_g.as_ref().map(|g| &g.mean),
+                adaptive_mean: adaptive_g.as_ref().map(|g| &g.mean),
+                crashed,
+            };
+            observer.on_step(&info);
+        }
+        if crashed {
+            tally.crashes += 1;
+            if !method.is_episodic() {
+                let from = if p.x.is_finite() { p.x } else { 0.0 };
+                let cmd = flight.command.map(|c| c.value);
+                flight.x =
+                    safe_state_near(scene, from + config.reset.advance_m, config, cmd.as_ref())?;
+                let np = quadrotor::position(&flight.x);
+                flight.scene.advance(&np);
+                expert.reset();
+                teacher.reset();
+            }
+        } else {
+            flight.x = x_next;
+        }
+        if let (Some(c), Some(cc)) = (flight.command.as_mut(), config.commands.as_ref()) {
+            c.update(cc, &quadrotor::velocity(&flight.x), quad.dt(), rng_cmd);
+        }
+        Ok(crashed)
+    }
+}
+
+/// One adaptive-teacher MPC step: `π_λ` with the learner as an action prior
+/// on the first control (falls back to no prior if the learner's covariance
+/// is not positive definite).
+fn adaptive_step(
+    teacher: &mut QuadMpc,
+    quad: &Quadrotor,
+    cost: &TaskCost<'_>,
+    learner: &Gauss,
+    lambda: f64,
+    x: &State,
+) -> MpcStep<12, 4> {
+    match ActionPrior::new(learner.mean, learner.covariance) {
+        Ok(prior) => teacher.step(quad, cost, &prior, lambda, x),
+        Err(_) => teacher.step(quad, cost, &(), 0.0, x),
+    }
+}
+
+/// Seeds of evaluation flight `k` at `iteration`.
+fn eval_seeds(config: &TrainerConfig, seed: u64, iteration: usize, k: usize) -> (u64, u64) {
+    let it = if config.evaluation.common_flights {
+        0
+    } else {
+        iteration as u64 + 1
+    };
+    (
+        derive(seed, Stream::EvalWorld, it, k as u64),
+        derive(seed, Stream::EvalNoise, it, k as u64),
+    )
+}
+
+/// The observation kind with the sensor's own noise switched off.
+fn noiseless(kind: &ObservationKind) -> ObservationKind {
+    match *kind {
+        ObservationKind::Sensor(SensorConfig::Laser(mut c)) => {
+            c.noise_sigma = 0.0;
+            ObservationKind::Sensor(SensorConfig::Laser(c))
+        }
+        ObservationKind::Sensor(SensorConfig::Camera(mut c)) => {
+            c.noise_sigma = 0.0;
+            ObservationKind::Sensor(SensorConfig::Camera(c))
+        }
+        other => other,
+    }
+}
+
+/// Evaluates a policy: `config.evaluation.flights` flights of the policy
+/// alone, each in a fresh world section and from a fresh start, executing
+/// the policy's **mean** action (plus control noise if
+/// `evaluation.noise`), until the first failure (collision, ground, leaving
+/// the envelope, non-finite state) or the cap. Flights run in parallel
+/// (rayon); results do not depend on the thread count.
+///
+/// World and noise seeds of flight `k` are derived from `(seed, k)` (or
+/// `(seed, iteration, k)` if `evaluation.common_flights` is false).
+///
+/// # Errors
+/// [`AlgoError::InvalidConfig`] for an invalid configuration or a policy of
+/// the wrong observation length; [`AlgoError::NoFreePosition`].
+pub fn evaluate_policy<P: Policy<4> + Sync + ?Sized>(
+    policy: &P,
+    config: &TrainerConfig,
+    seed: u64,
+    iteration: usize,
+) -> Result<EvalReport, AlgoError> {
+    config.validate()?;
+    let quad = Quadrotor::new(config.quadrotor)
+        .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
+    let command_dim = if config.commands.is_some() { 2 } else { 0 };
+    let observer = if config.evaluation.noise {
+        Observer::new(&config.observation, command_dim, config.noise.proprioceptive)?
+    } else {
+        Observer::new(
+            &noiseless(&config.observation),
+            command_dim,
+            plato_world::ProprioceptiveNoise::default(),
+        )?
+    };
+    if policy.observation_dim() != observer.dim() {
+        return Err(AlgoError::config(
+            "policy.observation_dim()",
+            policy.observation_dim(),
+            format!("{} (the configured observation)", observer.dim()),
+        ));
+    }
+    let cap_steps = ((config.evaluation.max_flight_time_s / quad.dt()).round() as usize).max(1);
+    let results: Vec<Result<(f64, f64), AlgoError>> = (0..config.evaluation.flights)
+        .into_par_iter()
+        .map(|k| {
+            let (world_seed, noise_seed) = eval_seeds(config, seed, iteration, k);
+            fly_policy(
+                policy,
+                config,
+                &quad,
+                &observer,
+                world_seed,
+                noise_seed,
+                cap_steps,
+                &mut |_| {},
+            )
+        })
+        .collect();
+    let mut times = Vec::with_capacity(results.len());
+    let mut dists = Vec::with_capacity(results.len());
+    for r in results {
+        let (t, d) = r?;
+        times.push(t);
+        dists.push(d);
+    }
+    Ok(EvalReport::from_flights(
+        times,
+        dists,
+        cap_steps as f64 * quad.dt(),
+    ))
+}
+
+/// Flies evaluation flight `flight` of [`evaluate_policy`] (same world,
+/// start and noise) and calls `on_state` with the state before every step
+/// and with the final state. Returns (flight time in s, distance along +x in m).
+/// Useful for pictures and debugging of single flights.
+///
+/// # Errors
+/// As [`evaluate_policy`].
+pub fn trace_evaluation_flight<P: Policy<4> + ?Sized>(
+    policy: &P,
+    config: &TrainerConfig,
+    seed: u64,
+    iteration: usize,
+    flight: usize,
+    on_state: &mut dyn FnMut(&State),
+) -> Result<(f64, f64), AlgoError> {
+    config.validate()?;
+    let quad = Quadrotor::new(config.quadrotor)
+        .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
+    let command_dim = if config.commands.is_some() { 2 } else { 0 };
+    let observer = if config.evaluation.noise {
+        Observer::new(&config.observation, command_dim, config.noise.proprioceptive)?
+    } else {
+        Observer::new(
+            &noiseless(&config.observation),
+            command_dim,
+            plato_world::ProprioceptiveNoise::default(),
+        )?
+    };
+    let cap_steps = ((config.evaluation.max_flight_time_s / quad.dt()).round() as usize).max(1);
+    let (world_seed, noise_seed) = eval_seeds(config, seed, iteration, flight);
+    fly_policy(
+        policy, config, &quad, &observer, world_seed, noise_seed, cap_steps, on_state,
+    )
+}
+
+/// One evaluation flight; returns (flight time s, distance along +x m).
+#[allow(clippy::too_many_arguments)]
+fn fly_policy<P: Policy<4> + ?Sized>(
+    policy: &P,
+    config: &TrainerConfig,
+    quad: &Quadrotor,
+    observer: &Observer,
+    world_seed: u64,
+    noise_seed: u64,
+    cap_steps: usize,
+    on_state: &mut dyn FnMut(&State),
+) -> Result<(f64, f64), AlgoError> {
+    let mut scene = build_world(&config.world, world_seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(noise_seed);
+    let mut command = config
+        .commands
+        .map(|c| CommandState::sample(&c, &mut rng));
+    let mut x = safe_state_near(
+        scene.as_ref(),
+        0.0,
+        config,
+        command.as_ref().map(|c| &c.value),
+    )?;
+    let x0 = quadrotor::position(&x).x;
+    let mut obs = vec![0.0; observer.dim()];
+    let sigma = if config.evaluation.noise {
+        config.noise.control_rad_s
+    } else {
+        0.0
+    };
+    for step in 0..cap_steps {
+        on_state(&x);
+        let p = quadrotor::position(&x);
+        scene.advance(&p);
+        let cmd_values = command.map(|c| [c.value.x, c.value.y]);
+        let cmd: &[f64] = match &cmd_values {
+            Some(c) => c,
+            None => &[],
+        };
+        observer.build(scene.as_ref(), &x, cmd, &mut rng, &mut obs)?;
+        let u = match policy.act(&obs) {
+            Ok(a) => a.mean,
+            // A policy that cannot act has failed.
+            Err(_) => return Ok((step as f64 * quad.dt(), p.x - x0)),
+        };
+        let n = normal4(&mut rng);
+        let u = quad.clamp_control(&(u + n * sigma));
+        let next = quad.step(&x, &u);
+        if has_failed(scene.as_ref(), &next, config) {
+            on_state(&next);
+            let d = quadrotor::position(&next).x;
+            let d = if d.is_finite() { d - x0 } else { p.x - x0 };
+            return Ok(((step + 1) as f64 * quad.dt(), d));
+        }
+        x = next;
+        if let (Some(c), Some(cc)) = (command.as_mut(), config.commands.as_ref()) {
+            c.update(cc, &quadrotor::velocity(&x), quad.dt(), &mut rng);
+        }
+    }
+    on_state(&x);
+    Ok((
+        cap_steps as f64 * quad.dt(),
+        quadrotor::position(&x).x - x0,
+    ))
+}
+
+/// Trains `method` with `config` from `seed` and returns one record per
+/// iteration (shorthand for [`Trainer::new`] + [`Trainer::run`]).
+///
+/// # Errors
+/// As [`Trainer::new`] and [`Trainer::run_iteration`].
+pub fn train(
+    config: TrainerConfig,
+    method: Method,
+    seed: u64,
+) -> Result<Vec<IterationRecord>, AlgoError> {
+    Trainer::new(config, method, seed)?.run(&mut ())
+}

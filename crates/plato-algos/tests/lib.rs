@@ -1,0 +1,7 @@
+//! Integration tests of plato-algos (one test binary; modules per topic).
+
+mod config;
+mod cost;
+mod instrumented;
+mod learning;
+mod strategies;
