@@ -41,7 +41,12 @@ fn quad_inputs() -> Vec<(State, Control)> {
                 rng.random_range(-1.0..1.0),
                 rng.random_range(-1.0..1.0),
             ));
-            let x = state_from_parts(&ball(&mut rng, 10.0), &q, &ball(&mut rng, 8.0), &ball(&mut rng, 6.0));
+            let x = state_from_parts(
+                &ball(&mut rng, 10.0),
+                &q,
+                &ball(&mut rng, 8.0),
+                &ball(&mut rng, 6.0),
+            );
             let u = Control::from_fn(|_, _| rng.random_range(50.0..838.0));
             (x, u)
         })
@@ -86,7 +91,12 @@ fn quadrotor(c: &mut Criterion) {
         b.iter(|| {
             let (x, u) = &inputs[i % SAMPLES];
             i += 1;
-            black_box(finite_difference_jacobians(&quad, black_box(x), black_box(u), DEFAULT_EPS))
+            black_box(finite_difference_jacobians(
+                &quad,
+                black_box(x),
+                black_box(u),
+                DEFAULT_EPS,
+            ))
         })
     });
     g.finish();

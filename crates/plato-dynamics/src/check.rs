@@ -16,11 +16,12 @@
 //! ```
 //!
 //! Columns of `fu` use the same stencil on `u + t e_j` with a step scaled to
-//! the control's magnitude, `h = eps · max(1, |u_j|)`. The control is first
-//! clamped into the box; if the stencil would leave the box (so that
-//! [`Dynamics::step`]'s clamp would flatten it), a fourth-order one-sided
-//! stencil pointing into the box is used instead, and `h` is reduced so that
-//! `4h` fits in the box. The estimates therefore describe the smooth model
+//! the control's range, `h = eps · max(1, |u_j|, |lower_j|, |upper_j|)`
+//! (so a motor at 0 rad/s in a [0, 838] box is probed with the same step as
+//! one at 838). The control is first clamped into the box; if the stencil
+//! would leave the box (so that [`Dynamics::step`]'s clamp would flatten
+//! it), a fourth-order one-sided stencil pointing into the box is used
+//! instead, and `h` is reduced if needed so that `4h` fits in the box. The estimates therefore describe the smooth model
 //! inside the box, which is what [`Dynamics::step_with_jacobians`] returns.
 //!
 //! # Metric
@@ -180,7 +181,8 @@ where
             up[j] += t;
             dynamics.difference(&f0, &dynamics.step(x, &up))
         };
-        let h = (eps * u[j].abs().max(1.0)).min(width / 8.0);
+        let scale = u[j].abs().max(lo[j].abs()).max(hi[j].abs()).max(1.0);
+        let h = (eps * scale).min(width / 8.0);
         let col = if u[j] - 2.0 * h < lo[j] {
             (-25.0 * g(0.0) + 48.0 * g(h) - 36.0 * g(2.0 * h) + 16.0 * g(3.0 * h)
                 - 3.0 * g(4.0 * h))

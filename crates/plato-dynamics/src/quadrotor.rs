@@ -87,9 +87,7 @@
 //! renormalisation. No finite differences are involved; see
 //! [`crate::check`] for the checker used to test it.
 
-use nalgebra::{
-    Matrix3, Matrix3x4, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3, Vector4,
-};
+use nalgebra::{Matrix3x4, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Dynamics;
@@ -437,6 +435,32 @@ struct StageJacobian {
     b: [[f64; 4]; 6],
 }
 
+/// `z + c k` on reduced vectors (a plain loop, which unrolls).
+#[inline(always)]
+fn lin(z: &Reduced, c: f64, k: &Reduced) -> Reduced {
+    let mut out = *z;
+    for i in 0..10 {
+        out[i] += c * k[i];
+    }
+    out
+}
+
+/// The RK4 result (before renormalisation) from the stage states
+/// `z = [z₁, z₂, z₃, z₄]` (z₁ = z₀), their derivatives `k` and `p₀`:
+/// `z₊ = z₀ + h/6 (k₁ + 2k₂ + 2k₃ + k₄)`, `p₊ = p₀ + h/6 Σ wᵢ v(zᵢ)`.
+#[inline(always)]
+fn rk4_result(x0: &State, z: [&Reduced; 4], k: [&Reduced; 4], h: f64) -> State {
+    let c = h / 6.0;
+    let mut out = State::zeros();
+    for i in 0..3 {
+        out[i] = x0[i] + c * (z[0][4 + i] + 2.0 * z[1][4 + i] + 2.0 * z[2][4 + i] + z[3][4 + i]);
+    }
+    for i in 0..10 {
+        out[3 + i] = z[0][i] + c * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+    }
+    out
+}
+
 /// `dst[t] += c * src[t]` over one sensitivity row.
 #[inline(always)]
 fn axpy(dst: &mut [f64; NDIR], c: f64, src: &[f64; NDIR]) {
@@ -445,49 +469,69 @@ fn axpy(dst: &mut [f64; NDIR], c: f64, src: &[f64; NDIR]) {
     }
 }
 
-/// One stage of the RK4 sensitivity recursion, fused row by row: with
-/// `K = A S + [0 | B]` (the stage derivative's sensitivities),
-/// `s_end += w K` and `next = S₀ + c K` (the next stage's input). The q' rows
-/// do not depend on v (columns 4..7 of `A` are structurally zero there) and
-/// receive no direct control input. Each row of `K` is accumulated in
-/// registers and never stored.
+/// `Σ_col a[r][col] S[col]` over the listed columns, accumulated in
+/// registers.
 // Index loops with constant bounds: they unroll and vectorise reliably.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn stage_update(
-    j: &StageJacobian,
-    s: &Sens,
-    s0: &Sens,
-    w: f64,
-    s_end: &mut Sens,
-    c: f64,
-    next: &mut Sens,
-) {
-    for r in 0..10 {
-        let mut k = [0.0; NDIR];
-        if r < 4 {
-            for col in [0, 1, 2, 3, 7, 8, 9] {
-                let a = j.a[r][col];
-                for t in 0..NDIR {
-                    k[t] += a * s[col][t];
-                }
-            }
-        } else {
-            for col in 0..10 {
-                let a = j.a[r][col];
-                for t in 0..NDIR {
-                    k[t] += a * s[col][t];
-                }
-            }
-            for i in 0..4 {
-                k[9 + i] += j.b[r - 4][i];
-            }
-        }
+fn row_combination<const N: usize>(a: &[f64; 10], s: &Sens, cols: [usize; N]) -> [f64; NDIR] {
+    let mut k = [0.0; NDIR];
+    for col in cols {
+        let c = a[col];
         for t in 0..NDIR {
-            s_end[r][t] += w * k[t];
-            next[r][t] = s0[r][t] + c * k[t];
+            k[t] += c * s[col][t];
         }
     }
+    k
+}
+
+/// Row `r` of a stage's `K = A S + [0 | B]` (the sensitivities of the stage
+/// derivative). Structural zeros of `A` are skipped: q' does not depend on
+/// v, v' depends on ω only through ω_z; q' receives no direct control input.
+#[inline(always)]
+fn stage_row(j: &StageJacobian, s: &Sens, r: usize) -> [f64; NDIR] {
+    let mut k = match r {
+        0..4 => return row_combination(&j.a[r], s, [0, 1, 2, 3, 7, 8, 9]),
+        4..7 => row_combination(&j.a[r], s, [0, 1, 2, 3, 4, 5, 6, 9]),
+        _ => row_combination(&j.a[r], s, [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]),
+    };
+    for i in 0..4 {
+        k[9 + i] += j.b[r - 4][i];
+    }
+    k
+}
+
+/// Stages 1 to 3: the next stage's input sensitivities `S₀ + c K`.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn stage_next(j: &StageJacobian, s: &Sens, s0: &Sens, c: f64) -> Sens {
+    let mut next = *s0;
+    for r in 0..10 {
+        let k = stage_row(j, s, r);
+        for t in 0..NDIR {
+            next[r][t] += c * k[t];
+        }
+    }
+    next
+}
+
+/// Stage 4 and the RK4 combination of sensitivities:
+/// `S₊ = S₀ + h/6 (K₁ + 2K₂ + 2K₃ + K₄) = (S₂ + 2S₃ + S₄ − S₀)/3 + h/6 K₄`
+/// (using `S₂ = S₀ + h/2 K₁`, `S₃ = S₀ + h/2 K₂`, `S₄ = S₀ + h K₃`).
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn stage_last(j: &StageJacobian, s: [&Sens; 4], h: f64) -> Sens {
+    let [s0, s2, s3, s4] = s;
+    let third = 1.0 / 3.0;
+    let c = h / 6.0;
+    let mut out = *s4;
+    for r in 0..10 {
+        let k = stage_row(j, s4, r);
+        for t in 0..NDIR {
+            out[r][t] = third * (s2[r][t] + 2.0 * s3[r][t] + s4[r][t] - s0[r][t]) + c * k[t];
+        }
+    }
+    out
 }
 
 impl Quadrotor {
@@ -763,12 +807,13 @@ impl Quadrotor {
             }
         }
         // ω' rows in ω: ∂M/∂ω (ω_z column only) − ([ω]× J − [Jω]×).
-        let gyro = so3::skew(&w) * Matrix3::from_diagonal(&self.inertia) - so3::skew(&jw);
+        let (sw, sjw) = (so3::skew(&w), so3::skew(&jw));
         let dm_dwz = [msy, -msx, -wr.k_zz];
         for i in 0..3 {
             for j in 0..3 {
                 let dm = if j == 2 { dm_dwz[i] } else { 0.0 };
-                a[7 + i][7 + j] = ji[i] * (dm - gyro[(i, j)]);
+                let gyro = sw[(i, j)] * self.inertia[j] - sjw[(i, j)];
+                a[7 + i][7 + j] = ji[i] * (dm - gyro);
             }
         }
 
@@ -790,9 +835,9 @@ impl Quadrotor {
                 -t2 * ri.x - mu * s * pay,
                 -t2 * s * km - cd * (ri.x * pay - ri.y * pax),
             );
-            let dvu = im * (r * df);
+            let rdf = r * df;
             for k in 0..3 {
-                jac.b[k][i] = dvu[k];
+                jac.b[k][i] = im * rdf[k];
                 jac.b[3 + k][i] = ji[k] * dm[k];
             }
         }
@@ -835,21 +880,14 @@ impl Dynamics<13, 12, 4> for Quadrotor {
         let wr = self.wrench(&self.clamp_control(u));
         let h = self.params.dt;
         let z0 = x0.fixed_rows::<10>(index::ORIENTATION).into_owned();
-        let v0 = velocity(&x0);
         let k1 = self.reduced_derivative(&wr, &z0);
-        let z2 = z0 + 0.5 * h * k1;
+        let z2 = lin(&z0, 0.5 * h, &k1);
         let k2 = self.reduced_derivative(&wr, &z2);
-        let z3 = z0 + 0.5 * h * k2;
+        let z3 = lin(&z0, 0.5 * h, &k2);
         let k3 = self.reduced_derivative(&wr, &z3);
-        let z4 = z0 + h * k3;
+        let z4 = lin(&z0, h, &k3);
         let k4 = self.reduced_derivative(&wr, &z4);
-        let vel = |z: &Reduced| z.fixed_rows::<3>(4).into_owned();
-        let dp = v0 + 2.0 * vel(&z2) + 2.0 * vel(&z3) + vel(&z4);
-        let mut out = State::zeros();
-        out.fixed_rows_mut::<3>(0)
-            .copy_from(&(position(&x0) + (h / 6.0) * dp));
-        out.fixed_rows_mut::<10>(3)
-            .copy_from(&(z0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)));
+        let mut out = rk4_result(&x0, [&z0, &z2, &z3, &z4], [&k1, &k2, &k3, &k4], h);
         Self::finish(&mut out, &orientation_wxyz(&x0));
         out
     }
@@ -884,45 +922,29 @@ impl Dynamics<13, 12, 4> for Quadrotor {
             a: [[0.0; 10]; 10],
             b: [[0.0; 4]; 6],
         };
-        // s_end = S₀ + h/6 (K₁ + 2K₂ + 2K₃ + K₄); sp = h/6 Σ wᵢ Sᵢ[v rows]
-        // (from p₊ = p + h/6 Σ wᵢ vᵢ).
-        let mut s_end = s0;
-        let mut sp = [[0.0; NDIR]; 3];
-        let add_p = |sp: &mut [[f64; NDIR]; 3], c: f64, s: &Sens| {
-            for i in 0..3 {
-                axpy(&mut sp[i], c, &s[4 + i]);
-            }
-        };
-        let mut sa: Sens = [[0.0; NDIR]; 10];
-        let mut sb: Sens = [[0.0; NDIR]; 10];
-
         let k1 = self.reduced_derivative_jac(&wr, &z0, &mut jac);
-        add_p(&mut sp, h / 6.0, &s0);
-        stage_update(&jac, &s0, &s0, h / 6.0, &mut s_end, 0.5 * h, &mut sa);
-
-        let z2 = z0 + 0.5 * h * k1;
+        let s2 = stage_next(&jac, &s0, &s0, 0.5 * h);
+        let z2 = lin(&z0, 0.5 * h, &k1);
         let k2 = self.reduced_derivative_jac(&wr, &z2, &mut jac);
-        add_p(&mut sp, h / 3.0, &sa);
-        stage_update(&jac, &sa, &s0, h / 3.0, &mut s_end, 0.5 * h, &mut sb);
-
-        let z3 = z0 + 0.5 * h * k2;
+        let s3 = stage_next(&jac, &s2, &s0, 0.5 * h);
+        let z3 = lin(&z0, 0.5 * h, &k2);
         let k3 = self.reduced_derivative_jac(&wr, &z3, &mut jac);
-        add_p(&mut sp, h / 3.0, &sb);
-        stage_update(&jac, &sb, &s0, h / 3.0, &mut s_end, h, &mut sa);
-
-        let z4 = z0 + h * k3;
+        let s4 = stage_next(&jac, &s3, &s0, h);
+        let z4 = lin(&z0, h, &k3);
         let k4 = self.reduced_derivative_jac(&wr, &z4, &mut jac);
-        add_p(&mut sp, h / 6.0, &sa);
-        // The last stage's `next` is not needed; reuse `sb` as scratch.
-        stage_update(&jac, &sa, &s0, h / 6.0, &mut s_end, 0.0, &mut sb);
+        let s_end = stage_last(&jac, [&s0, &s2, &s3, &s4], h);
 
-        let vel = |z: &Reduced| z.fixed_rows::<3>(4).into_owned();
-        let dp = vel(&z0) + 2.0 * vel(&z2) + 2.0 * vel(&z3) + vel(&z4);
-        let mut out = State::zeros();
-        out.fixed_rows_mut::<3>(0)
-            .copy_from(&(position(&x0) + (h / 6.0) * dp));
-        out.fixed_rows_mut::<10>(3)
-            .copy_from(&(z0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)));
+        // p₊ = p + h/6 Σ wᵢ vᵢ, so its sensitivities are h/6 Σ wᵢ Sᵢ[v rows].
+        let mut sp = [[0.0; NDIR]; 3];
+        let c = h / 6.0;
+        for (i, row) in sp.iter_mut().enumerate() {
+            let r = 4 + i;
+            for t in 0..NDIR {
+                row[t] = c * (s0[r][t] + 2.0 * s2[r][t] + 2.0 * s3[r][t] + s4[r][t]);
+            }
+        }
+
+        let mut out = rk4_result(&x0, [&z0, &z2, &z3, &z4], [&k1, &k2, &k3, &k4], h);
         let norm = Self::finish(&mut out, &q0);
 
         // Output rotation rows: dθ₊ = (2/|q̃|) Im(q₊* ⊗ dq̃) = G dq̃.
@@ -939,9 +961,12 @@ impl Dynamics<13, 12, 4> for Quadrotor {
 
         // Assemble: tangent rows/columns [dp, dθ, dv, dω]; sensitivity
         // columns [dθ, dv, dω, du] map to fx columns 3..12 and fu.
-        fx.fill(0.0);
-        for i in 0..3 {
-            fx[(i, i)] = 1.0;
+        // Nothing depends on p except p₊ itself: the first three columns are
+        // [I; 0]. The other entries are all written below.
+        for c in 0..3 {
+            for i in 0..12 {
+                fx[(i, c)] = if i == c { 1.0 } else { 0.0 };
+            }
         }
         let rows: [&[f64; NDIR]; 12] = [
             &sp[0], &sp[1], &sp[2], &sq[0], &sq[1], &sq[2], &s_end[4], &s_end[5], &s_end[6],

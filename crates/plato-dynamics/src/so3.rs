@@ -132,32 +132,43 @@ pub(crate) fn im_conj_left(q: &Vector4<f64>) -> Matrix3x4<f64> {
     Matrix3x4::new(-x, w, z, -y, -y, -z, w, x, -z, y, -x, w)
 }
 
+/// `∂(R(q) a)/∂q` (`sign = 1`) or `∂(R(q)ᵀ a)/∂q` (`sign = −1`) for fixed
+/// `a` (homogeneous `R`), a 3 × 4 matrix: the `w` column is
+/// `2 (w a ± u × a)` and the `u` block `2 ((u·a) I + u aᵀ − a uᵀ) ∓ 2 w [a]×`.
+#[inline(always)]
+fn d_rotate_signed(q: &Vector4<f64>, a: &Vector3<f64>, sign: f64) -> Matrix3x4<f64> {
+    let w = q[0];
+    let u = [q[1], q[2], q[3]];
+    let a = [a[0], a[1], a[2]];
+    let ua = u[0] * a[0] + u[1] * a[1] + u[2] * a[2];
+    let uxa = [
+        u[1] * a[2] - u[2] * a[1],
+        u[2] * a[0] - u[0] * a[2],
+        u[0] * a[1] - u[1] * a[0],
+    ];
+    let sk = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]];
+    let sw = sign * w;
+    let mut m = Matrix3x4::zeros();
+    for i in 0..3 {
+        m[(i, 0)] = 2.0 * (w * a[i] + sign * uxa[i]);
+        for j in 0..3 {
+            let diag = if i == j { ua } else { 0.0 };
+            m[(i, 1 + j)] = 2.0 * (diag + u[i] * a[j] - a[i] * u[j] - sw * sk[i][j]);
+        }
+    }
+    m
+}
+
 /// `∂(R(q) a)/∂q` for fixed `a` (homogeneous `R`), a 3 × 4 matrix.
 #[inline]
 pub(crate) fn d_rotate_dq(q: &Vector4<f64>, a: &Vector3<f64>) -> Matrix3x4<f64> {
-    let w = q[0];
-    let u = vec_part(q);
-    let col_w = 2.0 * (w * a + u.cross(a));
-    let du = 2.0 * (u.dot(a) * Matrix3::identity() + u * a.transpose() - a * u.transpose())
-        - 2.0 * w * skew(a);
-    let mut m = Matrix3x4::zeros();
-    m.set_column(0, &col_w);
-    m.fixed_view_mut::<3, 3>(0, 1).copy_from(&du);
-    m
+    d_rotate_signed(q, a, 1.0)
 }
 
 /// `∂(R(q)ᵀ a)/∂q` for fixed `a` (homogeneous `R`), a 3 × 4 matrix.
 #[inline]
 pub(crate) fn d_rotate_transpose_dq(q: &Vector4<f64>, a: &Vector3<f64>) -> Matrix3x4<f64> {
-    let w = q[0];
-    let u = vec_part(q);
-    let col_w = 2.0 * (w * a - u.cross(a));
-    let du = 2.0 * (u.dot(a) * Matrix3::identity() + u * a.transpose() - a * u.transpose())
-        + 2.0 * w * skew(a);
-    let mut m = Matrix3x4::zeros();
-    m.set_column(0, &col_w);
-    m.fixed_view_mut::<3, 3>(0, 1).copy_from(&du);
-    m
+    d_rotate_signed(q, a, -1.0)
 }
 
 #[cfg(test)]
