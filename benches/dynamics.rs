@@ -9,10 +9,10 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Quaternion, SMatrix, UnitQuaternion, Vector1, Vector2, Vector3};
+use nalgebra::{Quaternion, SMatrix, UnitQuaternion, Vector1, Vector2, Vector3, Vector4};
 use plato::dynamics::check::{DEFAULT_EPS, finite_difference_jacobians};
 use plato::dynamics::quadrotor::{Control, State, state_from_parts};
-use plato::dynamics::{Dynamics, Pendulum, PendulumParams, Quadrotor};
+use plato::dynamics::{CartPole, CartPoleParams, Dynamics, Pendulum, PendulumParams, Quadrotor};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -127,5 +127,38 @@ fn pendulum(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, quadrotor, pendulum);
+fn cartpole(c: &mut Criterion) {
+    let cp = CartPole::new(CartPoleParams::default()).unwrap_or_else(|e| panic!("{e}"));
+    let mut rng = ChaCha8Rng::seed_from_u64(0xca27);
+    let inputs: Vec<(Vector4<f64>, Vector1<f64>)> = (0..SAMPLES)
+        .map(|_| {
+            (
+                Vector4::from_fn(|_, _| rng.random_range(-3.0..3.0)),
+                Vector1::new(rng.random_range(-10.0..10.0)),
+            )
+        })
+        .collect();
+    let mut g = c.benchmark_group("cartpole");
+    let mut i = 0;
+    g.bench_function("step", |b| {
+        b.iter(|| {
+            let (x, u) = &inputs[i % SAMPLES];
+            i += 1;
+            black_box(cp.step(black_box(x), black_box(u)))
+        })
+    });
+    let mut fx = SMatrix::<f64, 4, 4>::zeros();
+    let mut fu = SMatrix::<f64, 4, 1>::zeros();
+    g.bench_function("step_with_jacobians", |b| {
+        b.iter(|| {
+            let (x, u) = &inputs[i % SAMPLES];
+            i += 1;
+            let y = cp.step_with_jacobians(black_box(x), black_box(u), &mut fx, &mut fu);
+            black_box((&y, &fx, &fu));
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, quadrotor, pendulum, cartpole);
 criterion_main!(benches);

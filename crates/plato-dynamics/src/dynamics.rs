@@ -22,8 +22,14 @@ use nalgebra::{SMatrix, SVector};
 /// * Controls are plain vectors with box bounds
 ///   [`Dynamics::control_lower`]..=[`Dynamics::control_upper`]; `step`
 ///   clamps controls into those bounds before use, and the Jacobian `fu` is
-///   that of the unclamped model (callers such as an optimiser keep their
-///   controls inside the box themselves).
+///   that of the unclamped model, evaluated at the clamped control (the
+///   clamp's own zero derivative is not applied, so `fu` does not vanish at a
+///   bound; callers such as an optimiser keep their controls inside the box
+///   themselves).
+/// * [`Dynamics::step_with_jacobians`] returns exactly the state
+///   [`Dynamics::step`] returns for the same input.
+/// * [`crate::check::check_jacobians`] tests an implementation against
+///   finite differences in this tangent-space convention.
 ///
 /// Implementations must not allocate in `step`, `step_with_jacobians`,
 /// `integrate` or `difference`: they sit in optimiser hot loops.

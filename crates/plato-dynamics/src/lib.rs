@@ -13,8 +13,9 @@
 //!   `R³ × S³ × R⁶`, 12 tangent dimensions, 4 motor speeds, RK4 with
 //!   analytic Jacobians (see [`quadrotor`] for frames, rotor layout and
 //!   equations);
-//! * [`Pendulum`]: a torque-limited pendulum (2 states, 1 control) for
-//!   swing-up demos and tests of generic code;
+//! * [`Pendulum`]: a torque-limited pendulum (2 states, 1 control) and
+//!   [`CartPole`]: a force-limited cart-pole (4 states, 1 control), both
+//!   RK4 with exact Jacobians, for swing-up demos and tests of generic code;
 //! * [`check`]: a finite-difference derivative checker for any [`Dynamics`]
 //!   implementation (yours included).
 //!
@@ -65,13 +66,16 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod cartpole;
 pub mod check;
 pub mod dynamics;
 pub mod error;
 pub mod pendulum;
 pub mod quadrotor;
+mod rk4;
 mod so3;
 
+pub use cartpole::{CartPole, CartPoleParams};
 pub use dynamics::Dynamics;
 pub use error::DynamicsError;
 pub use pendulum::{Pendulum, PendulumParams};

@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Dynamics;
 use crate::error::DynamicsError;
+use crate::rk4;
 
 /// Parameters of [`Pendulum`]. [`Default`]: 1 kg point mass on a 1 m
 /// massless rod, g = 9.81 m/s², damping 0.05 N m s, torque limit 3 N m
@@ -143,14 +144,23 @@ impl Pendulum {
         )
     }
 
+    /// Derivative and its Jacobians at `x` under torque `tau`.
     #[inline]
-    fn jac(&self, x: &Vector2<f64>) -> Matrix2<f64> {
-        Matrix2::new(
+    fn deriv_jac(
+        &self,
+        x: &Vector2<f64>,
+        tau: f64,
+        a: &mut Matrix2<f64>,
+        b: &mut SMatrix<f64, 2, 1>,
+    ) -> Vector2<f64> {
+        *a = Matrix2::new(
             0.0,
             1.0,
             -self.g_over_l * x[0].cos(),
             -self.inv_ml2 * self.params.damping,
-        )
+        );
+        *b = SMatrix::<f64, 2, 1>::new(0.0, self.inv_ml2);
+        self.deriv(x, tau)
     }
 }
 
@@ -161,12 +171,7 @@ impl Dynamics<2, 2, 1> for Pendulum {
 
     fn step(&self, x: &Vector2<f64>, u: &SVector<f64, 1>) -> Vector2<f64> {
         let tau = self.clamp_control(u)[0];
-        let h = self.params.dt;
-        let k1 = self.deriv(x, tau);
-        let k2 = self.deriv(&(x + 0.5 * h * k1), tau);
-        let k3 = self.deriv(&(x + 0.5 * h * k2), tau);
-        let k4 = self.deriv(&(x + h * k3), tau);
-        x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        rk4::step(|z| self.deriv(z, tau), x, self.params.dt)
     }
 
     fn step_with_jacobians(
@@ -177,30 +182,13 @@ impl Dynamics<2, 2, 1> for Pendulum {
         fu: &mut SMatrix<f64, 2, 1>,
     ) -> Vector2<f64> {
         let tau = self.clamp_control(u)[0];
-        let h = self.params.dt;
-        // Sensitivities to [dθ, dθ', dτ]; the torque enters θ'' only.
-        let s0 = SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
-        let mut b = SMatrix::<f64, 2, 3>::zeros();
-        b[(1, 2)] = self.inv_ml2;
-        let z1 = *x;
-        let k1 = self.deriv(&z1, tau);
-        let d1 = self.jac(&z1) * s0 + b;
-        let z2 = x + 0.5 * h * k1;
-        let s2 = s0 + 0.5 * h * d1;
-        let k2 = self.deriv(&z2, tau);
-        let d2 = self.jac(&z2) * s2 + b;
-        let z3 = x + 0.5 * h * k2;
-        let s3 = s0 + 0.5 * h * d2;
-        let k3 = self.deriv(&z3, tau);
-        let d3 = self.jac(&z3) * s3 + b;
-        let z4 = x + h * k3;
-        let s4 = s0 + h * d3;
-        let k4 = self.deriv(&z4, tau);
-        let d4 = self.jac(&z4) * s4 + b;
-        let s = s0 + (h / 6.0) * (d1 + 2.0 * d2 + 2.0 * d3 + d4);
-        fx.copy_from(&s.fixed_columns::<2>(0));
-        fu.copy_from(&s.fixed_columns::<1>(2));
-        x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        rk4::step_with_jacobians(
+            |z, a, b| self.deriv_jac(z, tau, a, b),
+            x,
+            self.params.dt,
+            fx,
+            fu,
+        )
     }
 
     fn integrate(&self, x: &Vector2<f64>, dx: &Vector2<f64>) -> Vector2<f64> {

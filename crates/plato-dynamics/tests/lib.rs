@@ -2,6 +2,7 @@
 
 mod strategies;
 
+mod cartpole;
 mod check;
 mod jacobians;
 mod manifold;

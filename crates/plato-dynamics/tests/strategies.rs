@@ -80,3 +80,20 @@ pub fn any_finite() -> impl Strategy<Value = f64> {
         proptest::num::f64::NORMAL | proptest::num::f64::SUBNORMAL | proptest::num::f64::ZERO,
     ]
 }
+
+/// A cart-pole state: cart within ±5 m, any pole angle in [-2π, 2π], rates
+/// within ±5 m/s and ±10 rad/s.
+pub fn cartpole_state() -> impl Strategy<Value = nalgebra::Vector4<f64>> {
+    (
+        -5.0..=5.0f64,
+        -2.0 * std::f64::consts::PI..=2.0 * std::f64::consts::PI,
+        -5.0..=5.0f64,
+        -10.0..=10.0f64,
+    )
+        .prop_map(|(a, b, c, d)| nalgebra::Vector4::new(a, b, c, d))
+}
+
+/// A cart-pole force inside the default box (±10 N).
+pub fn cartpole_force() -> impl Strategy<Value = Vector1<f64>> {
+    (-10.0..=10.0f64).prop_map(Vector1::new)
+}
