@@ -32,6 +32,12 @@
 //!   Jacobians are those of the smooth model at the clamped control.
 //! * Nothing in `step`, `step_with_jacobians`, `integrate` or `difference`
 //!   allocates: all matrices are fixed-size nalgebra types.
+//! * Bad parameters are rejected by the constructors with
+//!   [`DynamicsError::InvalidParameter`] naming the field and its allowed
+//!   range; `step` never produces NaN from finite input (see each model's
+//!   docs for how out-of-range input is saturated), and
+//!   [`Quadrotor::try_step`] / [`Quadrotor::validate_state`] report
+//!   non-finite states as errors.
 //!
 //! # Example
 //!
@@ -62,6 +68,30 @@
 //! // ... checked against finite differences.
 //! let report = check_jacobians(&quad, &x0, &u, DEFAULT_EPS, DEFAULT_ABS_FLOOR)?;
 //! assert!(report.max_error() < 1e-5);
+//! # Ok::<(), plato_dynamics::DynamicsError>(())
+//! ```
+//!
+//! Code written against the trait works for every model; for instance a
+//! rollout under a fixed control sequence:
+//!
+//! ```
+//! use nalgebra::{SVector, Vector1, Vector2};
+//! use plato_dynamics::{Dynamics, Pendulum, PendulumParams};
+//!
+//! fn rollout<D, const NX: usize, const NDX: usize, const NU: usize>(
+//!     model: &D,
+//!     x0: SVector<f64, NX>,
+//!     controls: &[SVector<f64, NU>],
+//! ) -> SVector<f64, NX>
+//! where
+//!     D: Dynamics<NX, NDX, NU>,
+//! {
+//!     controls.iter().fold(x0, |x, u| model.step(&x, u))
+//! }
+//!
+//! let pendulum = Pendulum::new(PendulumParams::default())?;
+//! let pushed = rollout(&pendulum, Vector2::zeros(), &[Vector1::new(1.0); 10]);
+//! assert!(pushed[0] > 0.0); // a positive torque turns it counter-clockwise
 //! # Ok::<(), plato_dynamics::DynamicsError>(())
 //! ```
 #![warn(missing_docs)]

@@ -84,8 +84,14 @@
 //! to rounding): each stage's continuous Jacobian is formed analytically and
 //! the stage sensitivities are chained in closed form, then mapped into the
 //! tangent spaces at the input and output states, including the final
-//! renormalisation. No finite differences are involved; see
-//! [`crate::check`] for the checker used to test it.
+//! renormalisation: an input rotation `dθ` enters as `dq = ½ q ⊗ (0, dθ)`,
+//! and a perturbation `dq̃` of the un-normalised RK4 quaternion leaves as
+//! `dθ₊ = (2/|q̃|) Im(q₊* ⊗ dq̃)` (the normalisation's radial part drops
+//! out). No finite differences are involved; see [`crate::check`] for the
+//! checker used to test it. Each RK4 stage costs one 10 × 10 stage Jacobian
+//! (minus its structural zeros) times 13 sensitivity directions, about 1,070
+//! multiply-adds on fixed-size arrays, with no allocation: about 1.2 µs per
+//! call in total on the reference machine (see `docs/bench-dynamics.md`).
 
 use nalgebra::{Matrix3x4, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
