@@ -1,2 +1,85 @@
-//! Criterion benches of plato-policy (filled in by its issue).
-fn main() {}
+//! Criterion benches of plato-policy: single-observation inference, the
+//! policy Jacobian, and one training epoch on 10,000 samples, for the
+//! laser network (40 → 40 → 40 → 4) and the camera network (110 → 40 → 40 → 4).
+//! All data are seeded.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{DMatrix, SMatrix, SVector};
+use plato_policy::{Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig, Trainer};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const NU: usize = 4;
+
+/// A synthetic dataset: smooth targets around the hover speed (rad/s) and
+/// random SPD precisions.
+fn dataset(obs_dim: usize, n: usize, seed: u64) -> Dataset<NU> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut data = Dataset::<NU>::with_capacity(obs_dim, n).expect("valid dims");
+    let mut o = vec![0.0_f64; obs_dim];
+    for _ in 0..n {
+        for v in o.iter_mut() {
+            *v = rng.random_range(-1.0..1.0);
+        }
+        let mu = SVector::<f64, NU>::from_fn(|k, _| 441.7 + 20.0 * (o[k] + 0.5 * o[k + 4]).sin());
+        let a = SMatrix::<f64, NU, NU>::from_fn(|_, _| rng.random_range(-0.1..0.1));
+        let p = a * a.transpose() + SMatrix::<f64, NU, NU>::identity() * 0.01;
+        data.push(&o, mu, p).expect("valid sample");
+    }
+    data
+}
+
+fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
+    let data = dataset(obs_dim, 10_000, 7);
+    let mut model = GaussianMlp::<NU>::new(obs_dim, MlpConfig::default()).expect("valid net");
+    let warm = TrainConfig {
+        epochs: 1,
+        ..TrainConfig::default()
+    };
+    model.fit(&data, &warm).expect("fit");
+    let obs: Vec<f64> = data.observation(17).expect("sample").to_vec();
+
+    c.bench_function(&format!("{name}/act"), |b| {
+        b.iter(|| black_box(model.act(black_box(&obs)).expect("act")))
+    });
+    let mut jac = DMatrix::<f64>::zeros(NU, obs_dim);
+    c.bench_function(&format!("{name}/mean_jacobian"), |b| {
+        b.iter(|| black_box(model.mean_jacobian(black_box(&obs), &mut jac).expect("jac")))
+    });
+
+    let config = TrainConfig::default();
+    let mut train_model = model.clone();
+    let mut trainer = Trainer::new(&mut train_model, &data, &config).expect("trainer");
+    let mut group = c.benchmark_group(name);
+    group
+        .sample_size(30)
+        .measurement_time(Duration::from_secs(6));
+    group.bench_function("epoch_10k_batch64", |b| {
+        b.iter(|| black_box(trainer.epoch(&mut train_model, &data).expect("epoch")))
+    });
+    let one = TrainConfig {
+        epochs: 1,
+        ..TrainConfig::default()
+    };
+    group.bench_function("fit_1_epoch_10k", |b| {
+        b.iter(|| {
+            let mut m = model.clone();
+            black_box(m.fit(&data, &one).expect("fit"))
+        })
+    });
+    group.bench_function("loss_10k", |b| {
+        b.iter(|| black_box(model.loss(&data).expect("loss")))
+    });
+    group.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    bench_net(c, "laser_40", 40);
+    bench_net(c, "camera_110", 110);
+}
+
+criterion_group!(policy, benches);
+criterion_main!(policy);

@@ -98,6 +98,20 @@ impl MlpConfig {
     }
 }
 
+/// Arithmetic of the minibatch passes during training.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Arithmetic {
+    /// Everything in `f64`.
+    #[default]
+    F64,
+    /// Forward/backward passes in `f32` (as Caffe trains), with the master
+    /// weights, Adam state, loss and output gradient in `f64`. About 1.5×
+    /// faster on AVX-512 hardware; the gradient differs from the `f64` one
+    /// by `f32` rounding (relative ~1e-6).
+    F32,
+}
+
 /// Adam and minibatch settings for [`GaussianMlp::fit`](crate::GaussianMlp::fit).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -122,6 +136,8 @@ pub struct TrainConfig {
     pub epochs: usize,
     /// Seed of the minibatch shuffling (ChaCha8). Default 0.
     pub seed: u64,
+    /// Arithmetic of the forward/backward passes. Default `F64`.
+    pub arithmetic: Arithmetic,
 }
 
 impl Default for TrainConfig {
@@ -135,6 +151,7 @@ impl Default for TrainConfig {
             batch_size: 64,
             epochs: 20,
             seed: 0,
+            arithmetic: Arithmetic::F64,
         }
     }
 }

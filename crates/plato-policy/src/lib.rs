@@ -118,16 +118,16 @@
 #![warn(missing_docs)]
 
 mod action;
+mod batch;
 pub mod config;
 mod dataset;
 mod error;
-mod gemm;
 mod io;
 mod mlp;
 mod train;
 
 pub use action::{GaussianAction, Policy};
-pub use config::{Activation, MlpConfig, TrainConfig};
+pub use config::{Activation, Arithmetic, MlpConfig, TrainConfig};
 pub use dataset::{Dataset, PSD_TOLERANCE, SYMMETRY_TOLERANCE, Sample};
 pub use error::PolicyError;
 pub use io::{FORMAT_NAME, FORMAT_VERSION};

@@ -7,8 +7,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::batch::BatchWork;
 use crate::config::{Activation, MAX_OBSERVATION_DIM, MlpConfig};
-use crate::gemm::{gemm, span};
 use crate::{Dataset, GaussianAction, Policy, PolicyError};
 
 /// A standard deviation at or below `ZERO_STD_RELATIVE · max(1, |mean|)` is
@@ -115,29 +115,6 @@ pub(crate) fn layer_layout(sizes: &[usize]) -> (Vec<usize>, usize) {
         n += w[0] * w[1] + w[1];
     }
     (offsets, n)
-}
-
-/// Preallocated buffers for batched forward/backward passes.
-#[derive(Debug, Clone)]
-pub(crate) struct BatchWork {
-    pub cap: usize,
-    /// `acts[l]`: `sizes[l] × cap`, column per sample. `acts[0]` is the
-    /// whitened input, the last is the normalised output.
-    pub acts: Vec<Vec<f64>>,
-    pub g0: Vec<f64>,
-    pub g1: Vec<f64>,
-}
-
-impl BatchWork {
-    pub fn new(sizes: &[usize], cap: usize) -> Self {
-        let max_w = sizes.iter().copied().max().unwrap_or(1);
-        Self {
-            cap,
-            acts: sizes.iter().map(|&s| vec![0.0; s * cap]).collect(),
-            g0: vec![0.0; max_w * cap],
-            g1: vec![0.0; max_w * cap],
-        }
-    }
 }
 
 impl<const NU: usize> GaussianMlp<NU> {
@@ -559,7 +536,8 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// [`PolicyError::DimensionMismatch`] or [`PolicyError::EmptyDataset`].
     pub fn loss(&self, data: &Dataset<NU>) -> Result<f64, PolicyError> {
         self.check_data(data)?;
-        let mut work = BatchWork::new(&self.sizes, EVAL_CHUNK.min(data.len()));
+        let mut work = BatchWork::<f64>::new(&self.sizes, EVAL_CHUNK.min(data.len()));
+        work.load_weights(&self.params);
         let mut idx = [0usize; EVAL_CHUNK];
         let mut total = 0.0;
         let n = data.len();
@@ -569,7 +547,7 @@ impl<const NU: usize> GaussianMlp<NU> {
             for (slot, i) in idx.iter_mut().zip(start..end) {
                 *slot = i;
             }
-            total += self.batch_pass(data, &idx[..end - start], &mut work, None);
+            total += work.pass(self, data, &idx[..end - start], None);
             start = end;
         }
         Ok(total / n as f64)
@@ -609,130 +587,15 @@ impl<const NU: usize> GaussianMlp<NU> {
             });
         }
         grad.iter_mut().for_each(|g| *g = 0.0);
-        let mut work = BatchWork::new(&self.sizes, EVAL_CHUNK.min(indices.len()));
+        let mut work = BatchWork::<f64>::new(&self.sizes, EVAL_CHUNK.min(indices.len()));
+        work.load_weights(&self.params);
         let scale = 1.0 / indices.len() as f64;
         let mut total = 0.0;
         for chunk in indices.chunks(EVAL_CHUNK) {
-            total += self.batch_pass(data, chunk, &mut work, Some((&mut *grad, scale)));
+            total += work.pass(self, data, chunk, Some(scale));
+            work.add_gradient_to(grad);
         }
         Ok(total * scale)
-    }
-
-    /// Batched forward (and, with `grad`, backward) pass over the samples
-    /// `idx` (at most `work.cap`). Returns the *sum* of per-sample losses;
-    /// adds `scale · ∂(sum)/∂θ` into the gradient if given.
-    pub(crate) fn batch_pass(
-        &self,
-        data: &Dataset<NU>,
-        idx: &[usize],
-        work: &mut BatchWork,
-        grad: Option<(&mut [f64], f64)>,
-    ) -> f64 {
-        let bsz = idx.len();
-        debug_assert!(bsz <= work.cap);
-        let d = self.observation_dim;
-        let n_layers = self.sizes.len() - 1;
-        let act = self.config.activation;
-        let obs = data.observations_flat();
-        // Whitened inputs, one column per sample.
-        {
-            let x0 = &mut work.acts[0];
-            for (col, &i) in x0.chunks_exact_mut(d).zip(idx) {
-                let o = &obs[i * d..(i + 1) * d];
-                for (((x, v), m), s) in col
-                    .iter_mut()
-                    .zip(o)
-                    .zip(&self.norm.input_mean)
-                    .zip(&self.norm.input_inv_std)
-                {
-                    *x = (v - m) * s;
-                }
-            }
-        }
-        // Forward.
-        for l in 0..n_layers {
-            let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
-            let off = self.offsets[l];
-            let w = &self.params[off..off + fan_in * fan_out];
-            let b = &self.params[off + fan_in * fan_out..off + fan_in * fan_out + fan_out];
-            let (lo, hi) = work.acts.split_at_mut(l + 1);
-            let x = &lo[l][..fan_in * bsz];
-            let z = &mut hi[0][..fan_out * bsz];
-            for col in z.chunks_exact_mut(fan_out) {
-                col.copy_from_slice(b);
-            }
-            gemm(fan_out, bsz, fan_in, w, 1, fan_out, x, 1, fan_in, 1.0, z);
-            if l + 1 < n_layers {
-                z.iter_mut().for_each(|v| *v = act.apply(*v));
-            }
-        }
-        // Loss and output gradient.
-        let c = self.norm.precision_scale;
-        let s = &self.norm.output_std;
-        let m = &self.norm.output_mean;
-        let means = data.means_flat();
-        let precs = data.precisions_flat();
-        let want_grad = grad.is_some();
-        let gscale = grad.as_ref().map_or(0.0, |g| g.1);
-        let mut total = 0.0;
-        {
-            let y = &work.acts[n_layers][..NU * bsz];
-            let gout = &mut work.g0[..NU * bsz];
-            for (b, &i) in idx.iter().enumerate() {
-                let mu = &means[i * NU..(i + 1) * NU];
-                let p = &precs[i * NU * NU..(i + 1) * NU * NU];
-                let mut rs = [0.0; NU];
-                for k in 0..NU {
-                    // S (ŷ − ŷ*) = s ⊙ ŷ + m − μ*  (raw-unit residual).
-                    rs[k] = s[k] * y[b * NU + k] + m[k] - mu[k];
-                }
-                let mut li = 0.0;
-                for k in 0..NU {
-                    let mut q = 0.0;
-                    for (j, r) in rs.iter().enumerate() {
-                        q += p[j * NU + k] * r;
-                    }
-                    li += rs[k] * q;
-                    if want_grad {
-                        gout[b * NU + k] = 2.0 * gscale * s[k] * q / c;
-                    }
-                }
-                total += li / c;
-            }
-        }
-        let Some((grad, _)) = grad else {
-            return total;
-        };
-        // Backward.
-        for l in (0..n_layers).rev() {
-            let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
-            let off = self.offsets[l];
-            let nw = fan_in * fan_out;
-            let x = &work.acts[l][..fan_in * bsz];
-            let g = &work.g0[..fan_out * bsz];
-            {
-                let (gw, gb) = grad[off..off + nw + fan_out].split_at_mut(nw);
-                // dW += G Xᵀ.
-                gemm(fan_out, fan_in, bsz, g, 1, fan_out, x, fan_in, 1, 1.0, gw);
-                for col in g.chunks_exact(fan_out) {
-                    for (acc, v) in gb.iter_mut().zip(col) {
-                        *acc += v;
-                    }
-                }
-            }
-            if l > 0 {
-                let w = &self.params[off..off + nw];
-                let h = &mut work.g1[..fan_in * bsz];
-                debug_assert!(span(fan_in, fan_out, fan_out, 1) <= w.len());
-                // H = Wᵀ G, then ⊙ σ'(a_l).
-                gemm(fan_in, bsz, fan_out, w, fan_out, 1, g, 1, fan_out, 0.0, h);
-                for (hv, &a) in h.iter_mut().zip(x) {
-                    *hv *= act.derivative(a, a);
-                }
-                std::mem::swap(&mut work.g0, &mut work.g1);
-            }
-        }
-        total
     }
 }
 

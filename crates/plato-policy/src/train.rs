@@ -6,7 +6,9 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::mlp::{BatchWork, COVARIANCE_EIGEN_FLOOR};
+use crate::batch::{BatchWork, Real};
+use crate::config::Arithmetic;
+use crate::mlp::COVARIANCE_EIGEN_FLOOR;
 use crate::{Dataset, GaussianMlp, PolicyError, TrainConfig};
 
 /// What a call to [`GaussianMlp::fit`] did.
@@ -38,12 +40,10 @@ pub struct TrainReport {
 #[derive(Debug, Clone)]
 pub struct Trainer<const NU: usize> {
     config: TrainConfig,
-    work: BatchWork,
-    grad: Vec<f64>,
+    work: Work,
+    n_params: usize,
     m: Vec<f64>,
     v: Vec<f64>,
-    /// 1 for weights (decayed), 0 for biases.
-    decay_mask: Vec<f64>,
     step: i32,
     perm: Vec<usize>,
     rng: ChaCha8Rng,
@@ -69,18 +69,16 @@ impl<const NU: usize> Trainer<NU> {
             model.fit_normalisation(data)?;
         }
         let n_params = model.parameter_count();
-        let mut decay_mask = vec![0.0; n_params];
-        for (l, &off) in model.offsets.iter().enumerate() {
-            let nw = model.sizes[l] * model.sizes[l + 1];
-            decay_mask[off..off + nw].iter_mut().for_each(|v| *v = 1.0);
-        }
         Ok(Self {
             config: config.clone(),
-            work: BatchWork::new(&model.sizes, config.batch_size.min(data.len())),
-            grad: vec![0.0; n_params],
+            work: Work::new(
+                config.arithmetic,
+                &model.sizes,
+                config.batch_size.min(data.len()),
+            ),
+            n_params,
             m: vec![0.0; n_params],
             v: vec![0.0; n_params],
-            decay_mask,
             step: 0,
             perm: (0..data.len()).collect(),
             rng: ChaCha8Rng::seed_from_u64(config.seed),
@@ -110,10 +108,10 @@ impl<const NU: usize> Trainer<NU> {
         data: &Dataset<NU>,
     ) -> Result<f64, PolicyError> {
         model.check_data(data)?;
-        if model.parameter_count() != self.grad.len() || model.sizes != self.sizes {
+        if model.parameter_count() != self.n_params || model.sizes != self.sizes {
             return Err(PolicyError::DimensionMismatch {
                 what: "model parameters (trainer built for another model)",
-                expected: self.grad.len(),
+                expected: self.n_params,
                 found: model.parameter_count(),
             });
         }
@@ -125,52 +123,188 @@ impl<const NU: usize> Trainer<NU> {
                 *p = i;
             }
         }
-        if self.work.cap < self.config.batch_size.min(n) {
-            self.work = BatchWork::new(&model.sizes, self.config.batch_size.min(n));
+        let bsz = self.config.batch_size.min(n);
+        if self.work.cap() < bsz {
+            self.work = Work::new(self.config.arithmetic, &model.sizes, bsz);
         }
         self.perm.shuffle(&mut self.rng);
-        let cfg = &self.config;
-        let mut total = 0.0;
-        let mut start = 0;
-        while start < n {
-            let end = (start + cfg.batch_size).min(n);
-            let idx = &self.perm[start..end];
-            self.grad.iter_mut().for_each(|g| *g = 0.0);
-            let scale = 1.0 / idx.len() as f64;
-            let batch_loss =
-                model.batch_pass(data, idx, &mut self.work, Some((&mut self.grad, scale)));
-            if !batch_loss.is_finite() || self.grad.iter().any(|g| !g.is_finite()) {
-                return Err(PolicyError::Diverged { epoch: self.epoch });
-            }
-            total += batch_loss;
-            self.step = self.step.saturating_add(1);
-            let bc1 = 1.0 - cfg.beta1.powi(self.step);
-            let bc2 = 1.0 - cfg.beta2.powi(self.step);
-            let lr = cfg.learning_rate;
-            let (b1, b2, eps, wd) = (cfg.beta1, cfg.beta2, cfg.epsilon, cfg.weight_decay);
-            for ((((p, g), m), v), mask) in model
-                .params
-                .iter_mut()
-                .zip(&self.grad)
-                .zip(&mut self.m)
-                .zip(&mut self.v)
-                .zip(&self.decay_mask)
-            {
-                let g = g + wd * mask * *p;
-                *m = b1 * *m + (1.0 - b1) * g;
-                *v = b2 * *v + (1.0 - b2) * g * g;
-                let mhat = *m / bc1;
-                let vhat = *v / bc2;
-                *p -= lr * mhat / (vhat.sqrt() + eps);
-            }
-            start = end;
-        }
+        let total = match &mut self.work {
+            Work::F64(w) => run_epoch(
+                model,
+                data,
+                &self.perm,
+                &self.config,
+                w,
+                &mut self.m,
+                &mut self.v,
+                &mut self.step,
+                self.epoch,
+            )?,
+            Work::F32(w) => run_epoch(
+                model,
+                data,
+                &self.perm,
+                &self.config,
+                w,
+                &mut self.m,
+                &mut self.v,
+                &mut self.step,
+                self.epoch,
+            )?,
+        };
         if model.params.iter().any(|p| !p.is_finite()) {
             return Err(PolicyError::Diverged { epoch: self.epoch });
         }
         self.epoch += 1;
         Ok(total / n as f64)
     }
+}
+
+/// Batch buffers and gradient in the configured arithmetic.
+#[derive(Debug, Clone)]
+enum Work {
+    F64(BatchWork<f64>),
+    F32(BatchWork<f32>),
+}
+
+impl Work {
+    fn new(arithmetic: Arithmetic, sizes: &[usize], cap: usize) -> Self {
+        match arithmetic {
+            Arithmetic::F64 => Work::F64(BatchWork::new(sizes, cap)),
+            Arithmetic::F32 => Work::F32(BatchWork::new(sizes, cap)),
+        }
+    }
+
+    fn cap(&self) -> usize {
+        match self {
+            Work::F64(w) => w.cap,
+            Work::F32(w) => w.cap,
+        }
+    }
+}
+
+/// Adam update of one contiguous run of parameters; keeps the `T` copy of
+/// the weights in step with the f64 master weights.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn adam_update<T: Real>(
+    p: &mut [f64],
+    g: &[T],
+    w: &mut [T],
+    m: &mut [f64],
+    v: &mut [f64],
+    wd: f64,
+    (b1, b2, lr_t): (f64, f64, f64),
+    eps_t: T,
+) {
+    for ((((pi, gi), wi), mi), vi) in p
+        .iter_mut()
+        .zip(g)
+        .zip(w.iter_mut())
+        .zip(m.iter_mut())
+        .zip(v.iter_mut())
+    {
+        let gi = gi.to_f64() + wd * *pi;
+        *mi = b1 * *mi + (1.0 - b1) * gi;
+        *vi = b2 * *vi + (1.0 - b2) * gi * gi;
+        let stepv = T::of(lr_t * *mi) / (T::of(*vi).sqrt() + eps_t);
+        *pi -= stepv.to_f64();
+        *wi = T::of(*pi);
+    }
+}
+
+/// One epoch over the permutation `perm`; returns the summed per-sample loss.
+#[allow(clippy::too_many_arguments)]
+fn run_epoch<const NU: usize, T: Real>(
+    model: &mut GaussianMlp<NU>,
+    data: &Dataset<NU>,
+    perm: &[usize],
+    cfg: &TrainConfig,
+    work: &mut BatchWork<T>,
+    m: &mut [f64],
+    v: &mut [f64],
+    step: &mut i32,
+    epoch: usize,
+) -> Result<f64, PolicyError> {
+    let n = perm.len();
+    let mut total = 0.0;
+    let mut start = 0;
+    // The `T` weights are kept in step with the f64 master weights by the
+    // Adam update; load them once per epoch.
+    work.load_weights(&model.params);
+    let n_layers = model.sizes.len() - 1;
+    while start < n {
+        let end = (start + cfg.batch_size).min(n);
+        let idx = &perm[start..end];
+        let scale = 1.0 / idx.len() as f64;
+        let batch_loss = work.pass(model, data, idx, Some(scale));
+        let (pg, pw, lay) = work.gradient_weights_layout();
+        // inf·0 and NaN·0 are NaN: one vectorisable pass detects both.
+        let probe: f64 = pg.iter().map(|g| g.to_f64() * 0.0).sum();
+        if !(batch_loss.is_finite() && probe.is_finite()) {
+            return Err(PolicyError::Diverged { epoch });
+        }
+        total += batch_loss;
+        *step = step.saturating_add(1);
+        // Adam with the bias corrections folded into the step size and
+        // epsilon (Kingma & Ba, end of section 2):
+        // θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ)).
+        // Moments and master parameters are f64; the square root and
+        // division of the step are done in `T` (f32 in `Arithmetic::F32`,
+        // where the step's relative rounding of 1e-7 is immaterial).
+        let bc1 = 1.0 - cfg.beta1.powi(*step);
+        let bc2 = (1.0 - cfg.beta2.powi(*step)).sqrt();
+        let hyper = (cfg.beta1, cfg.beta2, cfg.learning_rate * bc2 / bc1);
+        let eps_t = T::of(cfg.epsilon * bc2);
+        let wd = cfg.weight_decay;
+        let params = &mut model.params;
+        for &(off, poff, fan_in, out, rows) in &lay[..n_layers] {
+            let nw = fan_in * out;
+            if rows == out {
+                let (r, pr) = (off..off + nw, poff..poff + nw);
+                adam_update(
+                    &mut params[r.clone()],
+                    &pg[pr.clone()],
+                    &mut pw[pr],
+                    &mut m[r.clone()],
+                    &mut v[r],
+                    wd,
+                    hyper,
+                    eps_t,
+                );
+            } else {
+                for p in 0..fan_in {
+                    let r = off + p * out..off + (p + 1) * out;
+                    let pr = poff + p * rows..poff + p * rows + out;
+                    adam_update(
+                        &mut params[r.clone()],
+                        &pg[pr.clone()],
+                        &mut pw[pr],
+                        &mut m[r.clone()],
+                        &mut v[r],
+                        wd,
+                        hyper,
+                        eps_t,
+                    );
+                }
+            }
+            let r = off + nw..off + nw + out;
+            let pb = poff + fan_in * rows;
+            let pr = pb..pb + out;
+            adam_update(
+                &mut params[r.clone()],
+                &pg[pr.clone()],
+                &mut pw[pr],
+                &mut m[r.clone()],
+                &mut v[r],
+                0.0,
+                hyper,
+                eps_t,
+            );
+        }
+        start = end;
+    }
+    Ok(total)
 }
 
 impl<const NU: usize> GaussianMlp<NU> {

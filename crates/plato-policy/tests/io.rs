@@ -1,0 +1,154 @@
+//! Save/load round trips and corrupt files.
+
+use nalgebra::{SMatrix, SVector};
+use plato_policy::{
+    Dataset, FORMAT_VERSION, GaussianMlp, MlpConfig, Policy, PolicyError, TrainConfig,
+};
+
+fn trained() -> (GaussianMlp<4>, Dataset<4>) {
+    let mut data = Dataset::<4>::new(6).unwrap();
+    for i in 0..300 {
+        let t = i as f64 / 300.0;
+        let o: Vec<f64> = (0..6).map(|j| (t * (j + 1) as f64 * 3.0).sin()).collect();
+        let mu = SVector::<f64, 4>::from_fn(|k, _| 441.7 + 10.0 * o[k] * o[k + 1]);
+        data.push(&o, mu, SMatrix::<f64, 4, 4>::identity() * (1.0 + t))
+            .unwrap();
+    }
+    let mut m = GaussianMlp::<4>::new(
+        6,
+        MlpConfig {
+            seed: 4,
+            ..MlpConfig::default()
+        },
+    )
+    .unwrap();
+    m.fit(
+        &data,
+        &TrainConfig {
+            epochs: 3,
+            ..TrainConfig::default()
+        },
+    )
+    .unwrap();
+    (m, data)
+}
+
+fn temp_path(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!(
+        "plato-policy-test-{}-{name}.json",
+        std::process::id()
+    ))
+}
+
+#[test]
+fn save_load_round_trip_is_bitwise() {
+    let (m, data) = trained();
+    let path = temp_path("roundtrip");
+    m.save(&path).unwrap();
+    let back = GaussianMlp::<4>::load(&path).unwrap();
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(back, m);
+    for s in data.iter() {
+        let (a, b) = (
+            m.act(s.observation).unwrap(),
+            back.act(s.observation).unwrap(),
+        );
+        for k in 0..4 {
+            assert_eq!(a.mean[k].to_bits(), b.mean[k].to_bits());
+        }
+        assert_eq!(a.covariance, b.covariance);
+    }
+    assert_eq!(GaussianMlp::<4>::from_json(&m.to_json()).unwrap(), m);
+    // A loaded model keeps training exactly like the original.
+    let (mut x, mut y) = (m.clone(), back);
+    let cfg = TrainConfig {
+        epochs: 1,
+        ..TrainConfig::default()
+    };
+    assert_eq!(x.fit(&data, &cfg).unwrap(), y.fit(&data, &cfg).unwrap());
+    assert_eq!(x, y);
+    // An untrained model round-trips too.
+    let fresh = GaussianMlp::<4>::new(6, MlpConfig::default()).unwrap();
+    assert_eq!(
+        GaussianMlp::<4>::from_json(&fresh.to_json()).unwrap(),
+        fresh
+    );
+}
+
+#[test]
+fn mismatched_dimensions_are_errors() {
+    let (m, _) = trained();
+    let json = m.to_json();
+    assert!(matches!(
+        GaussianMlp::<3>::from_json(&json),
+        Err(PolicyError::DimensionMismatch {
+            expected: 3,
+            found: 4,
+            ..
+        })
+    ));
+    assert!(matches!(
+        GaussianMlp::<4>::from_json_checked(&json, 40),
+        Err(PolicyError::DimensionMismatch {
+            expected: 40,
+            found: 6,
+            ..
+        })
+    ));
+    assert!(GaussianMlp::<4>::from_json_checked(&json, 6).is_ok());
+    let path = temp_path("dims");
+    m.save(&path).unwrap();
+    assert!(matches!(
+        GaussianMlp::<4>::load_checked(&path, 7),
+        Err(PolicyError::DimensionMismatch { .. })
+    ));
+    assert!(GaussianMlp::<4>::load_checked(&path, 6).is_ok());
+    std::fs::remove_file(&path).unwrap();
+}
+
+#[test]
+fn corrupt_or_foreign_files_are_errors() {
+    let (m, _) = trained();
+    let json = m.to_json();
+    let wrong_version = json.replacen(
+        &format!("\"version\":{FORMAT_VERSION}"),
+        &format!("\"version\":{}", FORMAT_VERSION + 1),
+        1,
+    );
+    assert_ne!(wrong_version, json);
+    assert_eq!(
+        GaussianMlp::<4>::from_json(&wrong_version),
+        Err(PolicyError::UnsupportedVersion {
+            found: FORMAT_VERSION + 1,
+            supported: FORMAT_VERSION
+        })
+    );
+    let cases = [
+        json[..json.len() / 2].to_string(),
+        String::from("not json"),
+        String::from("{}"),
+        json.replacen("plato-policy/gaussian-mlp", "something-else", 1),
+        json.replacen("\"parameters\":[", "\"parameters\":[1.0,", 1),
+        json.replacen("\"input_std\":[", "\"input_std\":[-1.0,", 1),
+        json.replacen("\"parameters\":[", "\"parameters\":[1e999,", 1),
+        json.replacen("\"precision_scale\":", "\"precision_scale\":-", 1),
+        json.replacen("\"hidden\":[40,40]", "\"hidden\":[40,0]", 1),
+        json.replacen("\"covariance\":[", "\"covariance\":[-", 1),
+    ];
+    for bad in cases {
+        assert_ne!(bad, json);
+        let r = GaussianMlp::<4>::from_json(&bad);
+        assert!(
+            matches!(r, Err(PolicyError::Format(_))),
+            "{r:?} for {}",
+            &bad[..bad.len().min(80)]
+        );
+    }
+    let missing = temp_path("does-not-exist");
+    assert!(matches!(
+        GaussianMlp::<4>::load(&missing),
+        Err(PolicyError::Io { .. })
+    ));
+    let dir = std::env::temp_dir();
+    assert!(matches!(m.save(&dir), Err(PolicyError::Io { .. })));
+}
