@@ -73,3 +73,26 @@ fn rotation_tangent_is_body_frame() {
     let d = quad.difference(&x, &y);
     assert!((d - dx).amax() < 1e-12);
 }
+
+proptest! {
+    /// `state_from_parts` and the accessors agree, and the stored quaternion
+    /// order is (w, x, y, z).
+    #[test]
+    fn state_parts_round_trip(p in crate::strategies::cube3(10.0), q in crate::strategies::unit_quaternion(),
+                              v in crate::strategies::ball3(8.0), w in crate::strategies::ball3(6.0)) {
+        use plato_dynamics::quadrotor::{angular_velocity, position, state_from_parts, velocity};
+        let x = state_from_parts(&p, &q, &v, &w);
+        prop_assert_eq!(position(&x), p);
+        prop_assert_eq!(velocity(&x), v);
+        prop_assert_eq!(angular_velocity(&x), w);
+        prop_assert!(orientation(&x).angle_to(&q) < 1e-12);
+        prop_assert_eq!((x[3], x[4], x[5], x[6]), (q.w, q.i, q.j, q.k));
+    }
+}
+
+#[test]
+fn orientation_of_a_zero_quaternion_is_the_identity() {
+    let mut x = state_at_rest(&Vector3::zeros());
+    x.fixed_rows_mut::<4>(3).fill(0.0);
+    assert_eq!(orientation(&x), UnitQuaternion::identity());
+}
