@@ -3,8 +3,11 @@
 
 use nalgebra::{Vector2, Vector3};
 use parry3d::bounding_volume::Aabb;
+use std::cell::Cell;
+
 use parry3d::math::Vec3;
 use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhNode, TraversalAction};
+use parry3d::query::Ray;
 
 use crate::geometry::Obstacle;
 use crate::scene::{RayHit, SignedDistance};
@@ -26,8 +29,22 @@ pub const AABB_MARGIN: f64 = 1e-3;
 #[derive(Clone, Debug, Default)]
 pub struct ObstacleIndex {
     obstacles: Vec<Obstacle>,
+    /// Horizontal bounding circle `(x, y, radius)` of each obstacle (m).
+    circles: Vec<[f64; 3]>,
     bvh: Bvh,
     origin: Vector2<f64>,
+}
+
+/// Most candidates gathered by [`ObstacleIndex::cast_rays`] (on the stack);
+/// beyond it the rays are cast one by one.
+pub const BATCH_CANDIDATES: usize = 512;
+
+#[derive(Clone, Copy, Default)]
+struct Candidate {
+    index: u32,
+    /// Lower bound (m) of the horizontal distance from the ray origin to the
+    /// obstacle's footprint.
+    near: f64,
 }
 
 #[inline(always)]
@@ -50,52 +67,6 @@ fn node_distance2(node: &BvhNode, p: &[f64; 3]) -> f64 {
         d2 += d * d;
     }
     d2
-}
-
-/// A ray prepared for slab tests against node boxes.
-struct LocalRay {
-    origin: [f64; 3],
-    inv_dir: [f64; 3],
-    zero: [bool; 3],
-}
-
-impl LocalRay {
-    fn new(origin: [f64; 3], dir: &Vector3<f64>) -> Self {
-        let d = [dir.x, dir.y, dir.z];
-        let mut inv_dir = [0.0; 3];
-        let mut zero = [false; 3];
-        for i in 0..3 {
-            zero[i] = d[i] == 0.0;
-            inv_dir[i] = if zero[i] { 0.0 } else { 1.0 / d[i] };
-        }
-        Self {
-            origin,
-            inv_dir,
-            zero,
-        }
-    }
-
-    /// Whether the ray enters the node box at some t in `[0, t_max]`.
-    #[inline(always)]
-    fn hits(&self, node: &BvhNode, t_max: f64) -> bool {
-        let (lo, hi) = node_bounds(node);
-        let mut t0 = 0.0_f64;
-        let mut t1 = t_max;
-        for i in 0..3 {
-            if self.zero[i] {
-                if self.origin[i] < lo[i] || self.origin[i] > hi[i] {
-                    return false;
-                }
-            } else {
-                let a = (lo[i] - self.origin[i]) * self.inv_dir[i];
-                let b = (hi[i] - self.origin[i]) * self.inv_dir[i];
-                let (a, b) = if a <= b { (a, b) } else { (b, a) };
-                t0 = t0.max(a);
-                t1 = t1.min(b);
-            }
-        }
-        t0 <= t1
-    }
 }
 
 impl ObstacleIndex {
@@ -127,8 +98,20 @@ impl ObstacleIndex {
                 .collect();
             Bvh::from_leaves(BvhBuildStrategy::Binned, &aabbs)
         };
+        let circles = obstacles
+            .iter()
+            .map(|o| match o {
+                Obstacle::Cylinder(c) => [c.x, c.y, c.radius + 1e-9],
+                Obstacle::Wall(w) => [
+                    w.centre.x,
+                    w.centre.y,
+                    w.half_length.hypot(w.half_thickness) + 1e-9,
+                ],
+            })
+            .collect();
         Self {
             obstacles,
+            circles,
             bvh,
             origin,
         }
@@ -150,6 +133,12 @@ impl ObstacleIndex {
     }
 
     /// See [`crate::Scene::signed_distance`].
+    ///
+    /// Best-first search with parry's [`Bvh::find_best`] (node cost: `f32`
+    /// distance to the inflated box, bounded by the ground distance), leaf
+    /// cost the exact `f64` distance. When the centre penetrates an obstacle
+    /// an exhaustive depth-first pass over the boxes containing it returns
+    /// the deepest penetration.
     pub fn signed_distance(&self, centre: &Vector3<f64>, radius: f64) -> SignedDistance {
         if !(centre.x.is_finite() && centre.y.is_finite() && centre.z.is_finite()) {
             return SignedDistance {
@@ -158,30 +147,48 @@ impl ObstacleIndex {
             };
         }
         // Ground plane first: it bounds the search radius.
-        let mut best = centre.z;
-        let mut gradient = Vector3::z();
-        let p = self.local(centre);
-        let obstacles = &self.obstacles;
-        self.bvh.traverse(|node: &BvhNode| {
-            let d2 = node_distance2(node, &p);
-            // Every obstacle inside the node is at least sqrt(d2) away.
-            let prune = if best > 0.0 {
-                d2 > best * best
-            } else {
-                d2 > 0.0
-            };
-            if prune {
-                return TraversalAction::Prune;
-            }
-            if let Some(i) = node.leaf_data() {
-                let (d, g) = obstacles[i as usize].signed_distance(centre);
-                if d < best {
-                    best = d;
-                    gradient = g;
+        let best = Cell::new((centre.z, Vector3::z()));
+        if centre.z > 0.0 {
+            let p = self.local(centre);
+            let pf = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+            let obstacles = &self.obstacles;
+            let bound = (centre.z as f32) * (1.0 + 1e-6) + 1e-6;
+            let _ = self.bvh.find_best(
+                bound,
+                |node: &BvhNode, _| {
+                    (node.mins() - pf)
+                        .max(pf - node.maxs())
+                        .max(Vec3::ZERO)
+                        .length()
+                },
+                |leaf, _| {
+                    let (d, g) = obstacles[leaf as usize].signed_distance(centre);
+                    if d < best.get().0 {
+                        best.set((d, g));
+                    }
+                    Some(d.max(0.0) as f32)
+                },
+            );
+        }
+        let (mut best, mut gradient) = best.get();
+        if best <= 0.0 {
+            // Penetrating (or below ground): visit every box containing p.
+            let p = self.local(centre);
+            let obstacles = &self.obstacles;
+            self.bvh.traverse(|node: &BvhNode| {
+                if node_distance2(node, &p) > 0.0 {
+                    return TraversalAction::Prune;
                 }
-            }
-            TraversalAction::Continue
-        });
+                if let Some(i) = node.leaf_data() {
+                    let (d, g) = obstacles[i as usize].signed_distance(centre);
+                    if d < best {
+                        best = d;
+                        gradient = g;
+                    }
+                }
+                TraversalAction::Continue
+            });
+        }
         SignedDistance {
             distance: best - radius,
             gradient,
@@ -216,6 +223,10 @@ impl ObstacleIndex {
     }
 
     /// See [`crate::Scene::cast_ray`].
+    ///
+    /// parry's best-first [`Bvh::cast_ray`] (SIMD `f32` slab tests on the
+    /// inflated boxes) drives the search; every leaf is tested with the exact
+    /// `f64` routine and the closest `f64` hit is kept.
     pub fn cast_ray(
         &self,
         origin: &Vector3<f64>,
@@ -226,42 +237,145 @@ impl ObstacleIndex {
         if !finite || max_distance.is_nan() || max_distance < 0.0 {
             return None;
         }
-        let mut best_t = max_distance;
-        let mut best: Option<RayHit> = None;
         if origin.z <= 0.0 {
             return Some(RayHit {
                 distance: 0.0,
                 normal: -direction,
             });
         }
-        if direction.z < 0.0 {
-            let t = -origin.z / direction.z;
-            if t <= best_t {
-                best_t = t;
-                best = Some(RayHit {
-                    distance: t,
-                    normal: Vector3::z(),
-                });
+        let (best_t, best) = ground_hit(origin, direction, max_distance);
+        let best = Cell::new((best_t, best));
+        let p = self.local(origin);
+        let ray = Ray::new(
+            Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
+            Vec3::new(direction.x as f32, direction.y as f32, direction.z as f32),
+        );
+        let max_f32 = ((best_t.min(1e30)) as f32) * (1.0 + 1e-6) + 1e-4;
+        let obstacles = &self.obstacles;
+        let _ = self.bvh.cast_ray(&ray, max_f32, |leaf, _| {
+            let (bt, b) = best.get();
+            let h = obstacles[leaf as usize].cast_ray(origin, direction, bt)?;
+            if b.is_none() || h.distance < bt {
+                best.set((h.distance, Some(h)));
+            }
+            Some(h.distance as f32)
+        });
+        best.get().1
+    }
+
+    /// Casts several rays from one origin (see [`crate::Scene::cast_rays`]).
+    ///
+    /// One traversal gathers the obstacles whose boxes meet the bounding box
+    /// of all ray segments (at most [`BATCH_CANDIDATES`], else the rays are
+    /// cast one by one), sorted by a lower bound of their horizontal
+    /// distance; each ray then tests them in that order with a bounding-
+    /// circle rejection and the exact `f64` routine, stopping once the
+    /// remaining candidates are beyond its closest hit. No allocation.
+    pub fn cast_rays(
+        &self,
+        origin: &Vector3<f64>,
+        directions: &[Vector3<f64>],
+        max_distance: f64,
+        out: &mut [Option<RayHit>],
+    ) {
+        let n_rays = directions.len().min(out.len());
+        let finite = origin.iter().all(|v| v.is_finite());
+        if !finite || max_distance.is_nan() || max_distance < 0.0 || origin.z <= 0.0 {
+            for (d, o) in directions.iter().zip(out.iter_mut()) {
+                *o = self.cast_ray(origin, d, max_distance);
+            }
+            return;
+        }
+        // Bounding box of all segments (local frame), clipped at the ground.
+        let p = self.local(origin);
+        let mut lo = p;
+        let mut hi = p;
+        for d in &directions[..n_rays] {
+            let (t, _) = ground_hit(origin, d, max_distance);
+            let t = if t.is_finite() { t } else { 0.0 };
+            for k in 0..3 {
+                let e = p[k] + d[k] * t;
+                lo[k] = lo[k].min(e);
+                hi[k] = hi[k].max(e);
             }
         }
-        let ray = LocalRay::new(self.local(origin), direction);
-        let obstacles = &self.obstacles;
+        let mut cand = [Candidate::default(); BATCH_CANDIDATES];
+        let mut n = 0;
+        let mut overflow = false;
+        let circles = &self.circles;
         self.bvh.traverse(|node: &BvhNode| {
-            if !ray.hits(node, best_t) {
+            let (nlo, nhi) = node_bounds(node);
+            if (0..3).any(|k| nlo[k] > hi[k] || nhi[k] < lo[k]) {
                 return TraversalAction::Prune;
             }
-            if let Some(i) = node.leaf_data()
-                && let Some(h) = obstacles[i as usize].cast_ray(origin, direction, best_t)
-                && (best.is_none() || h.distance < best_t)
-            {
-                best_t = h.distance;
-                best = Some(h);
-                if best_t == 0.0 {
+            if let Some(i) = node.leaf_data() {
+                if n == BATCH_CANDIDATES {
+                    overflow = true;
                     return TraversalAction::EarlyExit;
                 }
+                let c = circles[i as usize];
+                let near = (c[0] - origin.x).hypot(c[1] - origin.y) - c[2];
+                cand[n] = Candidate { index: i, near };
+                n += 1;
             }
             TraversalAction::Continue
         });
-        best
+        if overflow {
+            for (d, o) in directions.iter().zip(out.iter_mut()) {
+                *o = self.cast_ray(origin, d, max_distance);
+            }
+            return;
+        }
+        let cand = &mut cand[..n];
+        cand.sort_unstable_by(|a, b| a.near.total_cmp(&b.near));
+        for (d, o) in directions.iter().zip(out.iter_mut()) {
+            if !d.iter().all(|v| v.is_finite()) {
+                *o = None;
+                continue;
+            }
+            let (mut best_t, mut best) = ground_hit(origin, d, max_distance);
+            let a = d.x.hypot(d.y);
+            for c in cand.iter() {
+                if c.near > best_t * a + 1e-9 {
+                    break;
+                }
+                let circle = circles[c.index as usize];
+                let rx = circle[0] - origin.x;
+                let ry = circle[1] - origin.y;
+                if (rx * d.y - ry * d.x).abs() > circle[2] * a {
+                    continue;
+                }
+                if let Some(h) = self.obstacles[c.index as usize].cast_ray(origin, d, best_t)
+                    && (best.is_none() || h.distance < best_t)
+                {
+                    best_t = h.distance;
+                    best = Some(h);
+                }
+            }
+            *o = best;
+        }
     }
+}
+
+/// The ground hit of a ray starting above the ground: `(t, hit)` with
+/// `t = max_distance` and no hit when the ground is not reached.
+#[inline(always)]
+fn ground_hit(
+    origin: &Vector3<f64>,
+    direction: &Vector3<f64>,
+    max_distance: f64,
+) -> (f64, Option<RayHit>) {
+    if direction.z < 0.0 {
+        let t = -origin.z / direction.z;
+        if t <= max_distance {
+            return (
+                t,
+                Some(RayHit {
+                    distance: t,
+                    normal: Vector3::z(),
+                }),
+            );
+        }
+    }
+    (max_distance, None)
 }

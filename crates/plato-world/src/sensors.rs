@@ -48,6 +48,9 @@ impl<S: Sensor + ?Sized> Sensor for Box<S> {
     }
 }
 
+/// Rays cast per [`Scene::cast_rays`] call by the sensors (stack buffers).
+const RAY_CHUNK: usize = 128;
+
 #[inline]
 fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
     if sigma > 0.0 {
@@ -162,17 +165,26 @@ impl Sensor for Laser {
         out: &mut [f64],
     ) {
         let range = self.config.range;
-        for (d, o) in self.directions.iter().zip(out.iter_mut()) {
-            let w = orientation * d;
-            let r = scene
-                .cast_ray(position, &w, range)
-                .map_or(range, |h| h.distance);
-            let r = r + gaussian(rng, self.config.noise_sigma);
-            *o = if r.is_finite() {
-                r.clamp(0.0, range)
-            } else {
-                range
-            };
+        let mut world = [Vector3::zeros(); RAY_CHUNK];
+        let mut hits = [None; RAY_CHUNK];
+        for (dirs, outs) in self
+            .directions
+            .chunks(RAY_CHUNK)
+            .zip(out.chunks_mut(RAY_CHUNK))
+        {
+            let n = dirs.len().min(outs.len());
+            for (w, d) in world.iter_mut().zip(&dirs[..n]) {
+                *w = orientation * d;
+            }
+            scene.cast_rays(position, &world[..n], range, &mut hits[..n]);
+            for (o, h) in outs.iter_mut().zip(&hits[..n]) {
+                let r = h.map_or(range, |h| h.distance) + gaussian(rng, self.config.noise_sigma);
+                *o = if r.is_finite() {
+                    r.clamp(0.0, range)
+                } else {
+                    range
+                };
+            }
         }
     }
 }
@@ -386,28 +398,40 @@ impl Sensor for Camera {
         out: &mut [f64],
     ) {
         let c = &self.config;
-        for (d, o) in self.directions.iter().zip(out.iter_mut()) {
-            let w = orientation * d;
-            let v = match scene.cast_ray(position, &w, c.range) {
-                Some(hit) => {
-                    // Ground hits have normal +z at z = 0.
-                    let p = position + w * hit.distance;
-                    let ground = hit.normal.z > 0.999_999 && p.z.abs() < 1e-6;
-                    let albedo = if ground {
-                        c.ground_albedo
-                    } else {
-                        c.obstacle_albedo
-                    };
-                    self.shade(hit.distance, &hit.normal, albedo)
-                }
-                None => c.sky,
-            };
-            let v = v + gaussian(rng, c.noise_sigma);
-            *o = if v.is_finite() {
-                v.clamp(0.0, 1.0)
-            } else {
-                c.sky
-            };
+        let mut world = [Vector3::zeros(); RAY_CHUNK];
+        let mut hits = [None; RAY_CHUNK];
+        for (dirs, outs) in self
+            .directions
+            .chunks(RAY_CHUNK)
+            .zip(out.chunks_mut(RAY_CHUNK))
+        {
+            let n = dirs.len().min(outs.len());
+            for (w, d) in world.iter_mut().zip(&dirs[..n]) {
+                *w = orientation * d;
+            }
+            scene.cast_rays(position, &world[..n], c.range, &mut hits[..n]);
+            for ((o, h), w) in outs.iter_mut().zip(&hits[..n]).zip(&world[..n]) {
+                let v = match h {
+                    Some(hit) => {
+                        // Ground hits have normal +z at z = 0.
+                        let p = position + *w * hit.distance;
+                        let ground = hit.normal.z > 0.999_999 && p.z.abs() < 1e-6;
+                        let albedo = if ground {
+                            c.ground_albedo
+                        } else {
+                            c.obstacle_albedo
+                        };
+                        self.shade(hit.distance, &hit.normal, albedo)
+                    }
+                    None => c.sky,
+                };
+                let v = v + gaussian(rng, c.noise_sigma);
+                *o = if v.is_finite() {
+                    v.clamp(0.0, 1.0)
+                } else {
+                    c.sky
+                };
+            }
         }
     }
 }

@@ -279,6 +279,16 @@ impl Streamer {
         self.index.cast_ray(origin, direction, max_distance)
     }
 
+    pub fn cast_rays(
+        &self,
+        origin: &Vector3<f64>,
+        directions: &[Vector3<f64>],
+        max_distance: f64,
+        out: &mut [Option<RayHit>],
+    ) {
+        self.index.cast_rays(origin, directions, max_distance, out)
+    }
+
     pub fn free_position(&self, x: f64, height: f64, clearance: f64) -> Option<Vector3<f64>> {
         if !(x.is_finite() && height.is_finite() && clearance.is_finite())
             || clearance < 0.0
@@ -336,6 +346,15 @@ macro_rules! impl_scene {
                 max_distance: f64,
             ) -> Option<$crate::scene::RayHit> {
                 self.inner.cast_ray(origin, direction, max_distance)
+            }
+            fn cast_rays(
+                &self,
+                origin: &nalgebra::Vector3<f64>,
+                directions: &[nalgebra::Vector3<f64>],
+                max_distance: f64,
+                out: &mut [Option<$crate::scene::RayHit>],
+            ) {
+                self.inner.cast_rays(origin, directions, max_distance, out)
             }
             fn advance(&mut self, position: &nalgebra::Vector3<f64>) {
                 self.inner.advance(position)

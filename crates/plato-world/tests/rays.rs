@@ -279,3 +279,50 @@ mod prop {
         }
     }
 }
+
+/// Batched fans (laser-like and camera-like, any attitude) agree with the
+/// reference and with single casts.
+#[test]
+fn batched_rays_match_reference_and_single_casts() {
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    let scenes: Vec<Box<dyn Scene>> = vec![
+        Box::new(forest_at(40.0, 13)),
+        Box::new(canyon_at(40.0, 14)),
+        Box::new(forest_at(1000.0, 15)),
+    ];
+    for scene in &scenes {
+        let mut tally = Tally::default();
+        let (x0, x1) = scene.streamed_range();
+        for _ in 0..200 {
+            let x = rng.random_range(x0 + 5.0..x1 - 5.0);
+            let o = Vector3::new(
+                x,
+                scene.track_point(x).y + rng.random_range(-1.5..1.5),
+                rng.random_range(0.3..3.0),
+            );
+            let n = rng.random_range(1..150);
+            let max = if rng.random() { 5.0 } else { 20.0 };
+            let dirs: Vec<_> = (0..n)
+                .map(|_| unit_from(rng.random(), rng.random()))
+                .collect();
+            let mut hits = vec![None; n];
+            scene.cast_rays(&o, &dirs, max, &mut hits);
+            for (d, h) in dirs.iter().zip(&hits) {
+                let reference = ray_scene(&o, d, max, scene.obstacles());
+                tally.rays += 1;
+                if reference.margin < SKIP_MARGIN {
+                    tally.skipped += 1;
+                    continue;
+                }
+                assert_eq!(h.is_some(), reference.distance.is_some(), "o {o:?} d {d:?}");
+                if let (Some(h), Some(t)) = (h, reference.distance) {
+                    tally.hits += 1;
+                    assert!((h.distance - t).abs() < TOLERANCE);
+                    let single = scene.cast_ray(&o, d, max).unwrap();
+                    assert!((single.distance - h.distance).abs() < 1e-12);
+                }
+            }
+        }
+        report("batched", &tally);
+    }
+}
