@@ -241,6 +241,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
         if !self.config.warm_start_feedback {
             sol.gains.fill(SMatrix::zeros());
         }
+        self.solver.shift_derivatives();
     }
 
     /// Solves from the plan in the solver (`warm`) or from the nominal
@@ -351,6 +352,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
                 }
                 if had_plan && !warm {
                     self.solver.sol.copy_from(&self.backup);
+                    self.solver.invalidate_derivatives();
                 }
             }
         }

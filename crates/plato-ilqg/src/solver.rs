@@ -2,16 +2,16 @@
 
 use std::time::Instant;
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Cholesky, SMatrix, SVector};
 use plato_dynamics::Dynamics;
 use serde::{Deserialize, Serialize};
 
-use crate::boxqp::box_qp;
+use crate::boxqp::{box_qp, masked_hessian};
 use crate::config::{IlqgConfig, RegularisationKind};
 use crate::controller::LinearGaussianController;
 use crate::cost::{Cost, StageExpansion, TerminalExpansion};
 use crate::error::IlqgError;
-use crate::prior::{KlPrior, gaussian_kl, prior_penalty_expansion, spd_inverse};
+use crate::prior::{KlPrior, gaussian_kl, prior_penalty, prior_penalty_expansion, spd_inverse};
 
 /// Why a solve stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -78,9 +78,14 @@ pub struct SolveStats {
     pub line_search_failures: usize,
     /// Line-search trials rejected because they produced non-finite values.
     pub non_finite_trials: usize,
+    /// Simulations of the horizon (initial rollout and line-search trials).
+    pub rollouts: usize,
+    /// Calls of `Dynamics::step_with_jacobians` (the dominant cost).
+    pub jacobian_evaluations: usize,
     /// Projected-Newton iterations of the box QPs in the last backward pass.
     pub box_qp_iterations: usize,
-    /// Control dimensions clamped by the box QPs in the last backward pass.
+    /// Control dimensions without feedback (clamped by the box QPs, or on a
+    /// bound) in the last backward pass, summed over knots.
     pub clamped: usize,
     /// Normalised feed-forward size `mean_t max_i |k_t,i| / (|u_t,i| + 1)` of
     /// the last backward pass.
@@ -107,6 +112,8 @@ impl SolveStats {
             cholesky_failures: 0,
             line_search_failures: 0,
             non_finite_trials: 0,
+            rollouts: 0,
+            jacobian_evaluations: 0,
             box_qp_iterations: 0,
             clamped: 0,
             gradient: f64::INFINITY,
@@ -151,7 +158,8 @@ pub struct Solution<const NX: usize, const NDX: usize, const NU: usize> {
     /// Controller covariances `Σ_t = (α + λ_t) Q̃uu,t⁻¹` (squared control
     /// units).
     pub covariances: Vec<SMatrix<f64, NU, NU>>,
-    /// Control dimensions clamped by the box QP at each knot.
+    /// Control dimensions without feedback at each knot (zero rows of
+    /// `gains`): clamped by the box QP, or free but sitting on a bound.
     pub clamped: Vec<[bool; NU]>,
     /// Statistics.
     pub stats: SolveStats,
@@ -233,6 +241,13 @@ pub struct Ilqg<const NX: usize, const NDX: usize, const NU: usize> {
     quu: Vec<SMatrix<f64, NU, NU>>,
     quu_reg: Vec<SMatrix<f64, NU, NU>>,
     has_backward: bool,
+    // Whether `fx`, `fu`, `exp`, `term` belong to the nominal plan.
+    derivatives: bool,
+    // Whether the trial buffers hold derivatives.
+    t_derivatives: bool,
+    // Per knot: `fx[t]`, `fu[t]` and `states[t + 1]` are the exact step of
+    // `(states[t], controls[t])` (shifted along with the plan by the MPC).
+    pub(crate) jac_valid: Vec<bool>,
     // Scalars of the current solve.
     x0: SVector<f64, NX>,
     lambda: f64,
@@ -287,6 +302,9 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             quu: vec![SMatrix::zeros(); t],
             quu_reg: vec![SMatrix::zeros(); t],
             has_backward: false,
+            derivatives: false,
+            t_derivatives: false,
+            jac_valid: vec![false; t],
             x0: SVector::zeros(),
             lambda: 0.0,
             cost: f64::INFINITY,
@@ -424,6 +442,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         }
         self.sol.gains.fill(SMatrix::zeros());
         self.sol.feedforward.fill(SVector::zeros());
+        self.jac_valid.fill(false);
         self.start_from_plan(dynamics, cost, prior, lambda, x0)
     }
 
@@ -447,7 +466,9 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         self.x0 = *x0;
         self.lambda = lambda;
         self.has_backward = false;
-        let (total, bad) = self.forward(dynamics, cost, prior, 0.0);
+        self.sol.stats.rollouts = 0;
+        self.sol.stats.jacobian_evaluations = 0;
+        let (total, bad) = self.forward(dynamics, cost, prior, 0.0, true);
         if let Some(knot) = bad {
             self.sol.stats = SolveStats::new();
             return Err(IlqgError::NonFinite {
@@ -455,11 +476,14 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
                 knot,
             });
         }
+        let (rollouts, jacobians) = (self.sol.stats.rollouts, self.sol.stats.jacobian_evaluations);
         self.accept_trial(total);
         self.reg = self
             .reg_override
             .unwrap_or(self.config.regularisation.initial);
         let mut stats = SolveStats::new();
+        stats.rollouts = rollouts;
+        stats.jacobian_evaluations = jacobians;
         stats.initial_cost = total;
         stats.cost = total;
         stats.task_cost = self.task_cost;
@@ -469,7 +493,25 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         Ok(total)
     }
 
+    /// Shifts the cached Jacobians along with a plan shifted by one knot.
+    pub(crate) fn shift_derivatives(&mut self) {
+        self.fx.rotate_left(1);
+        self.fu.rotate_left(1);
+        self.jac_valid.rotate_left(1);
+        if let Some(last) = self.jac_valid.last_mut() {
+            *last = false;
+        }
+    }
+
+    /// Forgets every cached derivative (after the plan was replaced).
+    pub(crate) fn invalidate_derivatives(&mut self) {
+        self.derivatives = false;
+        self.jac_valid.fill(false);
+    }
+
     fn accept_trial(&mut self, total: f64) {
+        self.derivatives = self.t_derivatives;
+        self.jac_valid.fill(self.t_derivatives);
         std::mem::swap(&mut self.sol.states, &mut self.t_states);
         std::mem::swap(&mut self.sol.controls, &mut self.t_controls);
         std::mem::swap(&mut self.fx, &mut self.t_fx);
@@ -536,6 +578,11 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         if self.sol.stats.termination != Termination::Running {
             return Ok(self.report());
         }
+        if !self.derivatives {
+            // The nominal plan came from a simulation-only trial (possible
+            // after `set_config` raised the budget): differentiate it now.
+            self.nominal_derivatives(dynamics, cost, prior);
+        }
         // Backward pass, raising the regularisation until it factors.
         loop {
             match self.backward(dynamics) {
@@ -598,15 +645,23 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         let mut alpha = ls.initial_step;
         let mut accepted = None;
         let mut expected = 0.0;
+        // The first trial computes the derivatives on the fly (an accepted
+        // trial then needs no extra pass); later trials, and every trial of
+        // the last budgeted iteration, only simulate, and an accepted one gets
+        // its derivatives afterwards if they are still needed.
+        let last_iteration = self.sol.stats.iterations >= self.max_iterations();
+        let mut fused = !last_iteration;
         while alpha >= ls.min_step {
-            let (trial, bad) = self.forward(dynamics, cost, prior, alpha);
+            let (trial, bad) = self.forward(dynamics, cost, prior, alpha, fused);
+            let trial_fused = fused;
+            fused = false;
             expected = -(alpha * self.dv1 + 0.5 * alpha * alpha * self.dv2);
             if bad.is_some() {
                 self.sol.stats.non_finite_trials += 1;
             } else {
                 let actual = self.cost - trial;
                 if actual > 0.0 && actual >= ls.armijo * expected {
-                    accepted = Some((alpha, trial, actual));
+                    accepted = Some((alpha, trial, actual, trial_fused));
                     break;
                 }
             }
@@ -614,7 +669,12 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         }
         self.sol.stats.expected_improvement = expected;
         match accepted {
-            Some((alpha, trial, actual)) => {
+            Some((alpha, trial, actual, trial_fused)) => {
+                let converged = actual <= tolerance;
+                if !trial_fused && !last_iteration && !converged {
+                    self.trial_derivatives(dynamics, cost, prior);
+                    self.t_derivatives = true;
+                }
                 self.accept_trial(trial);
                 self.decrease_reg();
                 let s = &mut self.sol.stats;
@@ -623,7 +683,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
                 s.cost = self.cost;
                 s.task_cost = self.task_cost;
                 s.regularisation = self.reg;
-                if actual <= tolerance {
+                if converged {
                     self.stop(Termination::CostTolerance);
                     return Ok(self.report());
                 }
@@ -703,14 +763,20 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     }
 
     /// Rolls out `u_t = clamp(ū_t + α k_t + K_t (x_t ⊖ x̄_t))` into the trial
-    /// buffers with derivatives; returns the objective and the first knot
-    /// with a non-finite value.
+    /// buffers, with derivatives if `fused`; returns the objective and the
+    /// first knot with a non-finite value.
+    ///
+    /// With `α = 0` (warm starts), a knot whose state and control equal the
+    /// nominal ones bit for bit reuses the nominal Jacobians and next state
+    /// when those are known to belong to that pair (`jac_valid`): the
+    /// dynamics are deterministic, so this is exact.
     fn forward<D, C, P>(
         &mut self,
         dynamics: &D,
         cost: &C,
         prior: &P,
         alpha: f64,
+        fused: bool,
     ) -> (f64, Option<usize>)
     where
         D: Dynamics<NX, NDX, NU> + ?Sized,
@@ -720,9 +786,12 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         let lower = dynamics.control_lower();
         let upper = dynamics.control_upper();
         let lambda = self.lambda;
-        let mut total = 0.0;
+        let mut total: f64 = 0.0;
         let mut task = 0.0;
+        let mut jacobians = 0;
+        self.sol.stats.rollouts += 1;
         self.t_states[0] = self.x0;
+        let mut on_nominal = alpha == 0.0;
         for t in 0..self.horizon {
             let x = self.t_states[t];
             let mut u = self.sol.controls[t];
@@ -735,28 +804,100 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             }
             let u = u.sup(&lower).inf(&upper);
             self.t_controls[t] = u;
-            let next = dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t]);
-            let e = &mut self.t_exp[t];
-            let l = cost.stage_expansion(t, &x, &u, e);
-            let p = match prior.term(t) {
-                Some(term) => prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e),
-                None => 0.0,
+            on_nominal = on_nominal
+                && self.jac_valid[t]
+                && x == self.sol.states[t]
+                && u == self.sol.controls[t];
+            let (l, p, next) = if fused {
+                let next = if on_nominal {
+                    self.t_fx[t] = self.fx[t];
+                    self.t_fu[t] = self.fu[t];
+                    self.sol.states[t + 1]
+                } else {
+                    jacobians += 1;
+                    dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t])
+                };
+                let e = &mut self.t_exp[t];
+                let l = cost.stage_expansion(t, &x, &u, e);
+                let p = match prior.term(t) {
+                    Some(term) => prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e),
+                    None => 0.0,
+                };
+                (l, p, next)
+            } else {
+                let next = if on_nominal {
+                    self.sol.states[t + 1]
+                } else {
+                    dynamics.step(&x, &u)
+                };
+                let l = cost.stage_cost(t, &x, &u);
+                let p = match prior.term(t) {
+                    Some(term) => prior_penalty(dynamics, &term, lambda, &x, &u),
+                    None => 0.0,
+                };
+                (l, p, next)
             };
             task += l;
             total += l + p;
             if !(total.is_finite() && next.iter().all(|v| v.is_finite())) {
+                self.sol.stats.jacobian_evaluations += jacobians;
                 return (f64::INFINITY, Some(t));
             }
             self.t_states[t + 1] = next;
         }
-        let lf = cost.terminal_expansion(&self.t_states[self.horizon], &mut self.t_term);
+        self.sol.stats.jacobian_evaluations += jacobians;
+        let xt = &self.t_states[self.horizon];
+        let lf = if fused {
+            cost.terminal_expansion(xt, &mut self.t_term)
+        } else {
+            cost.terminal_cost(xt)
+        };
         task += lf;
         total += lf;
         self.t_task_cost = task;
+        self.t_derivatives = fused;
         if !total.is_finite() {
             return (f64::INFINITY, Some(self.horizon));
         }
         (total, None)
+    }
+
+    /// Derivatives of the trial plan (after a simulation-only trial).
+    fn trial_derivatives<D, C, P>(&mut self, dynamics: &D, cost: &C, prior: &P)
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        let lambda = self.lambda;
+        for t in 0..self.horizon {
+            let x = self.t_states[t];
+            let u = self.t_controls[t];
+            dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t]);
+            let e = &mut self.t_exp[t];
+            cost.stage_expansion(t, &x, &u, e);
+            if let Some(term) = prior.term(t) {
+                prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e);
+            }
+        }
+        self.sol.stats.jacobian_evaluations += self.horizon;
+        cost.terminal_expansion(&self.t_states[self.horizon], &mut self.t_term);
+    }
+
+    /// Derivatives of the nominal plan, in place.
+    fn nominal_derivatives<D, C, P>(&mut self, dynamics: &D, cost: &C, prior: &P)
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        self.t_states.copy_from_slice(&self.sol.states);
+        self.t_controls.copy_from_slice(&self.sol.controls);
+        self.trial_derivatives(dynamics, cost, prior);
+        let (cost_value, task) = (self.cost, self.task_cost);
+        self.t_task_cost = task;
+        self.t_derivatives = true;
+        self.accept_trial(cost_value);
     }
 
     /// Riccati sweep with the box QP; writes the `b_*` buffers and `dv1`,
@@ -780,13 +921,17 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             let fx = &self.fx[t];
             let fu = &self.fu[t];
             let e = &self.exp[t];
-            let qx = e.lx + fx.tr_mul(&vx);
-            let qu = e.lu + fu.tr_mul(&vx);
-            let vxx_fx = vxx * fx;
-            let vxx_fu = vxx * fu;
-            let qxx = e.lxx + fx.tr_mul(&vxx_fx);
-            let quu = e.luu + fu.tr_mul(&vxx_fu);
-            let qux = e.lux + fu.tr_mul(&vxx_fx);
+            // nalgebra's `tr_mul` is slow at these sizes: transpose once and
+            // use the (vectorised) column-axpy products.
+            let fxt = fx.transpose();
+            let fut = fu.transpose();
+            let qx = e.lx + fxt * vx;
+            let qu = e.lu + fut * vx;
+            let vf = vxx * fx;
+            let vu = vxx * fu;
+            let qxx = e.lxx + fxt * vf;
+            let quu = e.luu + fut * vu;
+            let qux = e.lux + vu.transpose() * fx;
             if !quu.iter().all(|v| v.is_finite()) {
                 return Backward::NonFinite(t);
             }
@@ -795,9 +940,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
                     RegularisationKind::Control => {
                         (quu + SMatrix::<f64, NU, NU>::identity() * mu, qux)
                     }
-                    RegularisationKind::State => {
-                        (quu + fu.tr_mul(fu) * mu, qux + fu.tr_mul(fx) * mu)
-                    }
+                    RegularisationKind::State => (quu + fut * fu * mu, qux + fut * fx * mu),
                 }
             } else {
                 (quu, qux)
@@ -810,10 +953,31 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             };
             qp_iterations += qp.iterations;
             let k = qp.x;
+            // Feedback only on free dimensions strictly inside the box: a
+            // free control sitting on its bound can only move inwards, so a
+            // linear feedback on it would be clamped in the forward pass and
+            // the local model would credit corrections that cannot happen
+            // (first-order ascent). Such dimensions keep their feed-forward
+            // step `k` but get no feedback; the gains of the others are
+            // computed on the reduced free subspace.
+            let mut feedback = qp.free;
+            for i in 0..NU {
+                if feedback[i] && (u[i] <= lower[i] || u[i] >= upper[i]) {
+                    feedback[i] = false;
+                }
+            }
+            let factor = if feedback == qp.free {
+                qp.factor
+            } else {
+                match Cholesky::new(masked_hessian(&quu_r, &feedback)) {
+                    Some(c) => c,
+                    None => return Backward::Indefinite(t),
+                }
+            };
             let mut rhs = qux_r;
             let mut clamped = [false; NU];
             for i in 0..NU {
-                if !qp.free[i] {
+                if !feedback[i] {
                     clamped[i] = true;
                     clamped_count += 1;
                     for j in 0..NDX {
@@ -821,13 +985,16 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
                     }
                 }
             }
-            let gain = -qp.factor.solve(&rhs);
-            // Value update with the unregularised Q terms.
+            let gain = -factor.solve(&rhs);
+            // Value update with the unregularised Q terms:
+            // Vx = Qx + Kᵀ (Quu k + Qu) + Quxᵀ k,
+            // Vxx = Qxx + Kᵀ Quu K + Kᵀ Qux + Quxᵀ K = Qxx + Z + Zᵀ with
+            // Z = Kᵀ (½ Quu K + Qux).
+            let gt = gain.transpose();
             let quu_k = quu * k;
-            vx = qx + gain.tr_mul(&(quu_k + qu)) + qux.tr_mul(&k);
-            let m = quu * gain + qux;
-            let v = qxx + gain.tr_mul(&m) + qux.tr_mul(&gain);
-            vxx = (v + v.transpose()) * 0.5;
+            vx = qx + gt * (quu_k + qu) + qux.transpose() * k;
+            let z = gt * (quu * gain * 0.5 + qux);
+            vxx = qxx + z + z.transpose();
             dv1 += k.dot(&qu);
             dv2 += k.dot(&quu_k);
             self.b_gains[t] = gain;

@@ -155,13 +155,16 @@ proptest! {
         let mut solver = Ilqg::<4, 4, 2>::new(15, IlqgConfig::default()).unwrap();
         let sol = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
         prop_assert!(sol.stats.cost <= sol.stats.initial_cost);
+        prop_assert!(sol.stats.converged, "{:?}", sol.stats);
         for t in 0..15 {
             for i in 0..2 {
                 let u = sol.controls[t][i];
                 prop_assert!((-limit..=limit).contains(&u), "u[{}][{}] = {}", t, i, u);
                 if sol.clamped[t][i] {
                     prop_assert!(sol.gains[t].row(i).iter().all(|v| *v == 0.0));
-                    prop_assert!(u == -limit || u == limit);
+                    // Clamped in the last backward pass: at convergence the
+                    // control sits on its bound.
+                    prop_assert!(limit - u.abs() < 1e-6, "u[{}][{}] = {} {:?}", t, i, u, sol.stats);
                 }
             }
         }

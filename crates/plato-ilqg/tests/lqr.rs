@@ -8,7 +8,7 @@ use plato_ilqg::{
 };
 use proptest::prelude::*;
 
-use crate::strategies::{lq_problem, matrix, spd, vector};
+use crate::strategies::{lq_problem, lq_problem_with, matrix, spd, vector};
 use crate::systems::{LqStage, rel_diff, riccati};
 
 const N: usize = 4;
@@ -167,14 +167,17 @@ proptest! {
         }
     }
 
-    /// λ → ∞: the first control is the prior mean, its covariance the
+    /// λ → ∞ (1e9): the first control is the prior mean, its covariance the
     /// prior's; with a linear-Gaussian prior every knot follows the prior.
+    /// (The deviation is O(|∇ task cost| / λ), which grows with the
+    /// instability of the open loop and of the prior's closed loop: both are
+    /// kept near neutral stability for a fixed "infinity".)
     #[test]
     fn huge_lambda_gives_the_prior(
-        (sys, q, r, qf, xr, ur, x0) in lq_problem::<N, M>(),
+        (sys, q, r, qf, xr, ur, x0) in lq_problem_with::<N, M>(0.1),
         mu in vector::<M>(2.0),
         sigma in spd::<M>(1.0, 0.2),
-        kp in matrix::<M, N>(0.5),
+        kp in matrix::<M, N>(0.05),
         xref in vector::<N>(1.0),
     ) {
         let lambda = 1e9;
@@ -182,26 +185,19 @@ proptest! {
         let mut solver = Ilqg::<N, N, M>::new(T, IlqgConfig::default()).unwrap();
         let action = ActionPrior::new(mu, sigma).unwrap();
         let sol = solver.solve(&sys, &cost, &action, lambda, &x0, None).unwrap();
-        prop_assert!(rel_diff(&sol.controls[0], &mu) < 1e-6, "{} vs {}", sol.controls[0], mu);
+        prop_assert!((sol.controls[0] - mu).amax() < 1e-6 * (1.0 + mu.amax()), "{} vs {}", sol.controls[0], mu);
         prop_assert!(rel_diff(&sol.covariances[0], &sigma) < 1e-6);
         prop_assert!(sol.stats.kl < 1e-6);
 
-        // With feedback at every knot, the deviation from the prior is
-        // O(|∇ task cost| / λ) (large gradients here), so check the limit by
-        // its rate: a hundredfold λ shrinks the deviation at least tenfold (down
-        // to roundoff).
         let lg = LinearGaussianPrior::new(vec![mu; T], vec![kp; T], vec![xref; T], vec![sigma; T]).unwrap();
-        let mut errors = [(0.0f64, 0.0f64); 2];
-        for (e, lambda) in errors.iter_mut().zip([1e7, 1e9]) {
-            let sol = solver.solve(&sys, &cost, &lg, lambda, &x0, None).unwrap();
-            for t in 0..T {
-                let target = mu + kp * (sol.states[t] - xref);
-                e.0 = e.0.max((sol.controls[t] - target).amax() / target.amax().max(1.0));
-                e.1 = e.1.max(rel_diff(&sol.covariances[t], &sigma));
-            }
+        let sol = solver.solve(&sys, &cost, &lg, lambda, &x0, None).unwrap();
+        for t in 0..T {
+            let target = mu + kp * (sol.states[t] - xref);
+            prop_assert!((sol.controls[t] - target).amax() < 1e-4 * target.amax().max(1.0),
+                "t {}: {} vs {}", t, sol.controls[t], target);
+            prop_assert!(rel_diff(&sol.covariances[t], &sigma) < 1e-4,
+                "t {}: {} vs {}", t, sol.covariances[t], sigma);
         }
-        prop_assert!(errors[1].0 <= errors[0].0 / 10.0 + 1e-7, "{:?}", errors);
-        prop_assert!(errors[1].1 <= errors[0].1 / 10.0 + 1e-5, "{:?}", errors);
     }
 }
 

@@ -25,7 +25,19 @@ pub fn spd<const N: usize>(scale: f64, floor: f64) -> impl Strategy<Value = SMat
 /// Random affine system `x₊ = (I + 0.3 E) x + B u + c`, unbounded controls.
 pub fn linear_system<const N: usize, const M: usize>() -> impl Strategy<Value = LinearSystem<N, M>>
 {
-    (matrix::<N, N>(0.3), matrix::<N, M>(1.0), vector::<N>(0.1))
+    linear_system_with::<N, M>(0.3)
+}
+
+/// Random affine system `x₊ = (I + spread E) x + B u + c`, `E` uniform in
+/// `[-1, 1]`: small `spread` keeps the open loop close to neutral stability.
+pub fn linear_system_with<const N: usize, const M: usize>(
+    spread: f64,
+) -> impl Strategy<Value = LinearSystem<N, M>> {
+    (
+        matrix::<N, N>(spread),
+        matrix::<N, M>(1.0),
+        vector::<N>(0.1),
+    )
         .prop_map(|(e, b, c)| LinearSystem::unbounded(SMatrix::identity() + e, b, c))
 }
 
@@ -43,8 +55,26 @@ pub fn lq_problem<const N: usize, const M: usize>() -> impl Strategy<
         SVector<f64, N>,
     ),
 > {
+    lq_problem_with::<N, M>(0.3)
+}
+
+/// [`lq_problem`] with a chosen open-loop spread (see [`linear_system_with`]).
+#[allow(clippy::type_complexity)]
+pub fn lq_problem_with<const N: usize, const M: usize>(
+    spread: f64,
+) -> impl Strategy<
+    Value = (
+        LinearSystem<N, M>,
+        SMatrix<f64, N, N>,
+        SMatrix<f64, M, M>,
+        SMatrix<f64, N, N>,
+        SVector<f64, N>,
+        SVector<f64, M>,
+        SVector<f64, N>,
+    ),
+> {
     (
-        linear_system::<N, M>(),
+        linear_system_with::<N, M>(spread),
         spd::<N>(1.0, 0.1),
         spd::<M>(1.0, 0.1),
         spd::<N>(2.0, 1.0),
