@@ -1,0 +1,187 @@
+//! SVG plots (plotters' SVG backend): MTTF and training crashes against the
+//! iteration, one line per method with its confidence band, like the
+//! paper's panels.
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use crate::error::ExperimentError;
+use crate::records::write_atomic;
+use crate::summary::{Summary, SummaryRow};
+
+/// File name of the MTTF plot.
+pub const MTTF_SVG: &str = "mttf.svg";
+/// File name of the crashes plot.
+pub const CRASHES_SVG: &str = "crashes.svg";
+
+/// Which quantity a plot shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Metric {
+    /// Mean time to failure of the learned policy (s).
+    Mttf,
+    /// Crashes during the training flight of the iteration.
+    Crashes,
+}
+
+impl Metric {
+    fn value(self, r: &SummaryRow) -> (f64, f64, f64) {
+        let i = match self {
+            Metric::Mttf => &r.mttf_s,
+            Metric::Crashes => &r.crashes,
+        };
+        (i.mean, i.lower(), i.upper())
+    }
+
+    fn axis(self) -> &'static str {
+        match self {
+            Metric::Mttf => "MTTF (s)",
+            Metric::Crashes => "training crashes per iteration",
+        }
+    }
+}
+
+/// Line colours (the usual ten-colour cycle).
+const COLOURS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// Colour of the `i`-th method.
+fn colour(i: usize) -> RGBColor {
+    COLOURS[i % COLOURS.len()]
+}
+
+/// Draws `metric` against the iteration for every method of `summary`, with
+/// the interval as a translucent band; returns the SVG document.
+///
+/// # Errors
+/// [`ExperimentError::Plot`] if drawing fails.
+pub fn plot_svg(summary: &Summary, metric: Metric, title: &str) -> Result<String, ExperimentError> {
+    let name = match metric {
+        Metric::Mttf => MTTF_SVG,
+        Metric::Crashes => CRASHES_SVG,
+    };
+    let err = |e: &dyn std::fmt::Display| ExperimentError::Plot {
+        name: name.to_string(),
+        message: e.to_string(),
+    };
+    let max_it = summary.rows.iter().map(|r| r.iteration).max().unwrap_or(0);
+    let mut y_max = summary
+        .rows
+        .iter()
+        .map(|r| metric.value(r).2)
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    if metric == Metric::Mttf
+        && let Some(cap) = summary.max_flight_time_s
+    {
+        y_max = y_max.max(cap);
+    }
+    let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
+    let x0 = -0.3;
+    let x1 = max_it as f64 + 0.3;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (820, 520)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(42)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, 0.0..y_max)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("iteration")
+            .y_desc(metric.axis())
+            .x_labels((max_it + 1).min(11))
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(|e| err(&e))?;
+        if metric == Metric::Mttf
+            && let Some(cap) = summary.max_flight_time_s
+        {
+            chart
+                .draw_series(LineSeries::new(
+                    [(x0, cap), (x1, cap)],
+                    BLACK.mix(0.35).stroke_width(1),
+                ))
+                .map_err(|e| err(&e))?;
+        }
+        for (k, method) in summary.methods.iter().enumerate() {
+            let c = colour(k);
+            let rows: Vec<&SummaryRow> = summary.rows_of(method).collect();
+            let pts: Vec<(f64, f64, f64, f64)> = rows
+                .iter()
+                .map(|r| {
+                    let (m, lo, hi) = metric.value(r);
+                    (r.iteration as f64, m, lo.max(0.0), hi)
+                })
+                .filter(|(_, m, lo, hi)| m.is_finite() && lo.is_finite() && hi.is_finite())
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
+            band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
+            if pts.iter().any(|p| p.3 > p.2) {
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, c.mix(0.15))))
+                    .map_err(|e| err(&e))?;
+            }
+            let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
+            chart
+                .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(method.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(PointSeries::of_element(line, 3, c, &|p, s, st| {
+                    Circle::new(p, s, st.filled())
+                }))
+                .map_err(|e| err(&e))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    Ok(svg)
+}
+
+/// Writes `mttf.svg` and `crashes.svg` for `summary` into `dir`; returns
+/// their paths.
+///
+/// # Errors
+/// [`ExperimentError::Plot`] or [`ExperimentError::Io`].
+pub fn write_plots(summary: &Summary, dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+    let mut out = Vec::new();
+    for (metric, file, what) in [
+        (Metric::Mttf, MTTF_SVG, "mean time to failure"),
+        (Metric::Crashes, CRASHES_SVG, "crashes during training"),
+    ] {
+        let title = format!("{}: {what}", summary.name);
+        let svg = plot_svg(summary, metric, &title)?;
+        let path = dir.join(file);
+        write_atomic(&path, &svg)?;
+        out.push(path);
+    }
+    Ok(out)
+}

@@ -1,0 +1,469 @@
+//! The sweep runner: every (method, seed) job of an experiment, in parallel,
+//! resumable.
+//!
+//! ## Guarantees
+//!
+//! * **Determinism.** A job is a deterministic function of (trainer
+//!   configuration, method, seed) — `plato-algos` derives every random
+//!   stream from the seed — so a parallel run gives the same records as a
+//!   serial one (all fields except `wall_time_s`).
+//! * **Files.** Records are appended to `<out>/records.jsonl` and
+//!   `<out>/records.csv` as they are produced, each line flushed. While a
+//!   run is in progress the file order is completion order (records are
+//!   tagged with method, seed and iteration, and everything downstream
+//!   sorts by that key). When a run completes, both files are rewritten
+//!   (atomically) in canonical order: methods in file order, seeds in file
+//!   order, iterations ascending. So the files of a finished run are
+//!   identical whether it ran in parallel, serially, or was interrupted and
+//!   resumed, up to `wall_time_s`.
+//! * **Resume.** With [`RunOptions::resume`], existing records are read
+//!   back (a trailing half-written line is dropped), completed jobs are
+//!   skipped, and a partially completed job is re-run from its first
+//!   iteration (there is no trainer checkpoint) writing only the
+//!   iterations that are missing; the re-computed records of the stored
+//!   iterations are compared with the stored ones and any difference is
+//!   counted in [`RunReport::resume_mismatches`] (it is 0 for a
+//!   deterministic trainer).
+//! * **Configuration hash.** `<out>/config_hash.txt` holds
+//!   [`Experiment::config_hash`]; resuming into a folder with another hash
+//!   is an error ([`ExperimentError::ConfigMismatch`]). The folder also
+//!   gets `experiment.toml` (the experiment file) and `resolved.json`
+//!   (every method's full trainer configuration).
+//! * Without `resume`, the runner's own files in the folder
+//!   (`records.*`, `summary.md`, `*.svg`, `policies/`, the metadata) are
+//!   replaced.
+
+use std::collections::{HashMap, HashSet};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use plato_algos::{IterationRecord, Trainer};
+use rayon::prelude::*;
+
+use crate::config::{Arm, Experiment};
+use crate::error::ExperimentError;
+use crate::records::{self, CSV_FILE, JSONL_FILE, RecordKey, RecordWriter};
+
+/// File holding the configuration hash.
+pub const HASH_FILE: &str = "config_hash.txt";
+/// File holding the experiment file.
+pub const CONFIG_FILE: &str = "experiment.toml";
+/// File holding the resolved trainer configurations.
+pub const RESOLVED_FILE: &str = "resolved.json";
+/// Folder of the final policies (`<label>-seed<seed>.json`).
+pub const POLICY_DIR: &str = "policies";
+
+/// How to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Continue from the records in the output folder (default false:
+    /// start afresh, replacing them).
+    pub resume: bool,
+    /// Run jobs in parallel with rayon (default true).
+    pub parallel: bool,
+    /// Show a progress bar on stderr when it is a terminal (default true).
+    pub progress: bool,
+    /// Save every job's final policy to `<out>/policies/` (default true).
+    pub save_policies: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            resume: false,
+            parallel: true,
+            progress: true,
+            save_policies: true,
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunReport {
+    /// The output folder.
+    pub output: PathBuf,
+    /// All records of the experiment, in canonical order (methods, seeds,
+    /// iterations).
+    pub records: Vec<IterationRecord>,
+    /// Records read back from the folder (resume).
+    pub reused: usize,
+    /// Records computed and written in this run.
+    pub computed: usize,
+    /// Jobs skipped because all their iterations were stored.
+    pub skipped_jobs: usize,
+    /// Re-computed iterations of partially stored jobs whose record
+    /// differed from the stored one (0 for a deterministic trainer).
+    pub resume_mismatches: usize,
+    /// Whether a trailing incomplete line was dropped from the stored records.
+    pub dropped_partial_line: bool,
+    /// Wall-clock time of the run (s).
+    pub wall_time_s: f64,
+}
+
+/// One training run: a method (arm) and a seed.
+#[derive(Debug, Clone, Copy)]
+pub struct Job<'a> {
+    /// Index of the arm in the experiment.
+    pub arm_index: usize,
+    /// The method and its trainer configuration.
+    pub arm: &'a Arm,
+    /// The seed.
+    pub seed: u64,
+    /// Iterations to run.
+    pub iterations: usize,
+}
+
+/// Receives the records of a job as they are produced.
+pub type RecordSink<'s> = dyn FnMut(IterationRecord) -> Result<(), ExperimentError> + 's;
+
+/// Runs jobs. [`TrainerExecutor`] is the real one; tests may substitute
+/// cheaper deterministic executors.
+pub trait JobExecutor: Sync {
+    /// Runs `job`'s iterations in order, passing each record (with `method`
+    /// set to the arm's label) to `sink`. `output` is the experiment's
+    /// output folder (for side files such as policies).
+    ///
+    /// # Errors
+    /// Any error of the trainer or of `sink`.
+    fn run_job(
+        &self,
+        job: &Job<'_>,
+        output: &Path,
+        sink: &mut RecordSink<'_>,
+    ) -> Result<(), ExperimentError>;
+}
+
+/// Runs a job with [`plato_algos::Trainer`], iteration by iteration; saves
+/// the final policy to `<out>/policies/<label>-seed<seed>.json` if
+/// `save_policies`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TrainerExecutor {
+    /// Whether to save the final policy.
+    pub save_policies: bool,
+}
+
+/// A file-name-safe version of a label.
+pub fn file_stem(label: &str) -> String {
+    label
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '=') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Path of the saved final policy of `label` and `seed`.
+pub fn policy_path(output: &Path, label: &str, seed: u64) -> PathBuf {
+    output
+        .join(POLICY_DIR)
+        .join(format!("{}-seed{seed}.json", file_stem(label)))
+}
+
+impl JobExecutor for TrainerExecutor {
+    fn run_job(
+        &self,
+        job: &Job<'_>,
+        output: &Path,
+        sink: &mut RecordSink<'_>,
+    ) -> Result<(), ExperimentError> {
+        let fail = |e: plato_algos::AlgoError| ExperimentError::Job {
+            label: job.arm.label.clone(),
+            seed: job.seed,
+            message: e.to_string(),
+        };
+        let mut trainer =
+            Trainer::new(job.arm.trainer.clone(), job.arm.method, job.seed).map_err(fail)?;
+        for _ in 0..job.iterations {
+            let mut r = trainer.run_iteration(&mut ()).map_err(fail)?;
+            r.method = job.arm.label.clone();
+            sink(r)?;
+        }
+        if self.save_policies {
+            let path = policy_path(output, &job.arm.label, job.seed);
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
+            }
+            trainer
+                .policy()
+                .save(&path)
+                .map_err(|e| ExperimentError::io(&path, e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Whether two records agree in every field except `wall_time_s`.
+pub fn same_result(a: &IterationRecord, b: &IterationRecord) -> bool {
+    let mut b = b.clone();
+    b.wall_time_s = a.wall_time_s;
+    *a == b
+}
+
+/// Sorts records canonically for `experiment`: methods in file order, seeds
+/// in file order, iterations ascending; records of unknown methods or seeds
+/// go last, by key.
+pub fn sort_canonical(experiment: &Experiment, records: &mut [IterationRecord]) {
+    let arm_pos: HashMap<&str, usize> = experiment
+        .arms
+        .iter()
+        .enumerate()
+        .map(|(i, a)| (a.label.as_str(), i))
+        .collect();
+    let seed_pos: HashMap<u64, usize> = experiment
+        .seeds
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (*s, i))
+        .collect();
+    records.sort_by(|a, b| {
+        let ka = (
+            arm_pos
+                .get(a.method.as_str())
+                .copied()
+                .unwrap_or(usize::MAX),
+            seed_pos.get(&a.seed).copied().unwrap_or(usize::MAX),
+            RecordKey::of(a),
+        );
+        let kb = (
+            arm_pos
+                .get(b.method.as_str())
+                .copied()
+                .unwrap_or(usize::MAX),
+            seed_pos.get(&b.seed).copied().unwrap_or(usize::MAX),
+            RecordKey::of(b),
+        );
+        ka.cmp(&kb)
+    });
+}
+
+/// Removes the runner's own files from `dir` (a fresh start).
+fn clear_outputs(dir: &Path) -> Result<(), ExperimentError> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(ExperimentError::io(dir, e)),
+    };
+    for entry in entries {
+        let entry = entry.map_err(|e| ExperimentError::io(dir, e))?;
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().to_string();
+        let ours = matches!(
+            name.as_str(),
+            JSONL_FILE | CSV_FILE | HASH_FILE | CONFIG_FILE | RESOLVED_FILE | "summary.md"
+        ) || name.ends_with(".svg")
+            || name.ends_with(".tmp");
+        if ours && path.is_file() {
+            std::fs::remove_file(&path).map_err(|e| ExperimentError::io(&path, e))?;
+        } else if name == POLICY_DIR && path.is_dir() {
+            std::fs::remove_dir_all(&path).map_err(|e| ExperimentError::io(&path, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes the metadata files (hash, experiment file, resolved configs).
+fn write_metadata(experiment: &Experiment, dir: &Path) -> Result<(), ExperimentError> {
+    records::write_atomic(
+        &dir.join(HASH_FILE),
+        &format!("{}\n", experiment.config_hash()),
+    )?;
+    let toml = experiment.config.to_toml_string()?;
+    records::write_atomic(&dir.join(CONFIG_FILE), &toml)?;
+    let resolved = serde_json::to_string_pretty(&experiment.arms).map_err(|e| {
+        ExperimentError::io(&dir.join(RESOLVED_FILE), format!("cannot serialise: {e}"))
+    })?;
+    records::write_atomic(&dir.join(RESOLVED_FILE), &resolved)
+}
+
+/// A progress bar over `total` records, hidden unless wanted and stderr is
+/// a terminal.
+fn progress_bar(total: u64, wanted: bool, name: &str) -> ProgressBar {
+    let pb = ProgressBar::new(total);
+    if !(wanted && std::io::stderr().is_terminal()) {
+        pb.set_draw_target(ProgressDrawTarget::hidden());
+        return pb;
+    }
+    if let Ok(style) = ProgressStyle::with_template(
+        "{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} iterations (eta {eta}) {msg}",
+    ) {
+        pb.set_style(style);
+    }
+    pb.set_prefix(name.to_string());
+    pb
+}
+
+/// Runs every job of `experiment` with the [`TrainerExecutor`].
+///
+/// # Errors
+/// As [`run_with`].
+pub fn run(experiment: &Experiment, options: &RunOptions) -> Result<RunReport, ExperimentError> {
+    run_with(
+        experiment,
+        options,
+        &TrainerExecutor {
+            save_policies: options.save_policies,
+        },
+    )
+}
+
+/// Runs every job of `experiment` with `executor` (see the [module
+/// documentation](self) for the guarantees).
+///
+/// # Errors
+/// [`ExperimentError::ConfigMismatch`] when resuming into a folder of
+/// another configuration; [`ExperimentError::Io`] / [`ExperimentError::Records`]
+/// for file problems; the first job error (after the other jobs finished).
+pub fn run_with(
+    experiment: &Experiment,
+    options: &RunOptions,
+    executor: &dyn JobExecutor,
+) -> Result<RunReport, ExperimentError> {
+    let started = Instant::now();
+    let dir = experiment.output.as_path();
+    std::fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
+    let current = experiment.config_hash();
+    let mut stored: Vec<IterationRecord> = Vec::new();
+    let mut dropped = false;
+    if options.resume {
+        let read = records::read_jsonl(&dir.join(JSONL_FILE))?;
+        let hash_path = dir.join(HASH_FILE);
+        let stored_hash = match std::fs::read_to_string(&hash_path) {
+            Ok(h) => Some(h.trim().to_string()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(ExperimentError::io(&hash_path, e)),
+        };
+        match stored_hash {
+            Some(h) if h != current => {
+                return Err(ExperimentError::ConfigMismatch {
+                    folder: dir.to_path_buf(),
+                    stored: h,
+                    current,
+                });
+            }
+            None if !read.records.is_empty() => {
+                return Err(ExperimentError::ConfigMismatch {
+                    folder: dir.to_path_buf(),
+                    stored: "none (records without config_hash.txt)".into(),
+                    current,
+                });
+            }
+            _ => {}
+        }
+        dropped = read.dropped_partial_line;
+        // Keep the records of this experiment's jobs, first occurrence only.
+        let labels: HashSet<&str> = experiment.arms.iter().map(|a| a.label.as_str()).collect();
+        let seeds: HashSet<u64> = experiment.seeds.iter().copied().collect();
+        let mut seen = HashSet::new();
+        for r in read.records {
+            if labels.contains(r.method.as_str())
+                && seeds.contains(&r.seed)
+                && r.iteration < experiment.iterations()
+                && seen.insert(RecordKey::of(&r))
+            {
+                stored.push(r);
+            }
+        }
+        // Normalise the files (drops a half-written line, rebuilds the CSV).
+        records::write_all(dir, &stored)?;
+    } else {
+        clear_outputs(dir)?;
+        records::write_all(dir, &[])?;
+    }
+    write_metadata(experiment, dir)?;
+
+    let by_key: HashMap<RecordKey, &IterationRecord> =
+        stored.iter().map(|r| (RecordKey::of(r), r)).collect();
+    let iterations = experiment.iterations();
+    let mut jobs = Vec::new();
+    let mut skipped_jobs = 0;
+    for (arm_index, arm) in experiment.arms.iter().enumerate() {
+        for &seed in &experiment.seeds {
+            let done = (0..iterations)
+                .filter(|&i| {
+                    by_key.contains_key(&RecordKey {
+                        method: arm.label.clone(),
+                        seed,
+                        iteration: i,
+                    })
+                })
+                .count();
+            if done == iterations {
+                skipped_jobs += 1;
+            } else {
+                jobs.push(Job {
+                    arm_index,
+                    arm,
+                    seed,
+                    iterations,
+                });
+            }
+        }
+    }
+
+    let writer = Mutex::new(RecordWriter::append(dir)?);
+    let new_records: Mutex<Vec<IterationRecord>> = Mutex::new(Vec::new());
+    let mismatches = Mutex::new(0usize);
+    let total = (experiment.job_count() * iterations) as u64;
+    let pb = progress_bar(total, options.progress, &experiment.config.name);
+    pb.set_position(stored.len() as u64);
+
+    let run_one = |job: &Job<'_>| -> Result<(), ExperimentError> {
+        let mut sink = |r: IterationRecord| -> Result<(), ExperimentError> {
+            let key = RecordKey::of(&r);
+            if let Some(old) = by_key.get(&key) {
+                if !same_result(old, &r) {
+                    *mismatches.lock().unwrap_or_else(|p| p.into_inner()) += 1;
+                }
+                return Ok(());
+            }
+            pb.set_message(format!(
+                "{} seed {} it {}: MTTF {:.1} s, crashes {}",
+                r.method, r.seed, r.iteration, r.mttf_s, r.training_crashes
+            ));
+            writer.lock().unwrap_or_else(|p| p.into_inner()).write(&r)?;
+            new_records
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push(r);
+            pb.inc(1);
+            Ok(())
+        };
+        executor.run_job(job, dir, &mut sink)
+    };
+    let results: Vec<Result<(), ExperimentError>> = if options.parallel {
+        jobs.par_iter().map(run_one).collect()
+    } else {
+        jobs.iter().map(run_one).collect()
+    };
+    pb.finish_and_clear();
+    drop(writer);
+    let new_records = new_records.into_inner().unwrap_or_else(|p| p.into_inner());
+    let computed = new_records.len();
+    let reused = stored.len();
+    let mut all = stored;
+    all.extend(new_records);
+    sort_canonical(experiment, &mut all);
+    // Canonical order on disk, whatever happened (even after a job error).
+    records::write_all(dir, &all)?;
+    if let Some(err) = results.into_iter().find_map(Result::err) {
+        return Err(err);
+    }
+    Ok(RunReport {
+        output: dir.to_path_buf(),
+        records: all,
+        reused,
+        computed,
+        skipped_jobs,
+        resume_mismatches: mismatches.into_inner().unwrap_or_else(|p| p.into_inner()),
+        dropped_partial_line: dropped,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,241 @@
+//! Summary tables: mean MTTF and mean training crashes per method and
+//! iteration, with Student-t intervals over seeds (see [`crate::stats`]).
+//!
+//! Each seed contributes one value per (method, iteration): its MTTF (the
+//! mean of its evaluation flights) and its crash count. The table shows the
+//! mean over seeds `± t_{0.975, n−1} s/√n` (95 % by default). With a single
+//! seed only the mean is shown.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use plato_algos::IterationRecord;
+
+use crate::config::Experiment;
+use crate::stats::{Interval, mean_interval};
+
+/// One row: a method at an iteration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SummaryRow {
+    /// Method label.
+    pub method: String,
+    /// Iteration (0-based, as in the records).
+    pub iteration: usize,
+    /// MTTF over seeds (s).
+    pub mttf_s: Interval,
+    /// Training crashes over seeds (count per iteration).
+    pub crashes: Interval,
+    /// Mean fraction of evaluation flights that reached the cap.
+    pub completed_fraction: f64,
+}
+
+/// Summary of a set of records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Experiment name (title).
+    pub name: String,
+    /// Confidence level of the intervals (e.g. 0.95).
+    pub level: f64,
+    /// Methods in display order.
+    pub methods: Vec<String>,
+    /// Rows, by method (display order) then iteration.
+    pub rows: Vec<SummaryRow>,
+    /// Evaluation cap (s), if known.
+    pub max_flight_time_s: Option<f64>,
+}
+
+impl Summary {
+    /// Summarises `records` at confidence `level` (e.g. 0.95). Methods are
+    /// ordered as in `experiment` (if given; others after, by name). The
+    /// result does not depend on the order of `records`.
+    pub fn new(experiment: Option<&Experiment>, records: &[IterationRecord], level: f64) -> Self {
+        let mut groups: BTreeMap<(String, usize), Vec<&IterationRecord>> = BTreeMap::new();
+        for r in records {
+            groups
+                .entry((r.method.clone(), r.iteration))
+                .or_default()
+                .push(r);
+        }
+        let mut methods: Vec<String> = experiment
+            .map(|e| e.arms.iter().map(|a| a.label.clone()).collect())
+            .unwrap_or_default();
+        let mut extra: Vec<String> = groups
+            .keys()
+            .map(|(m, _)| m.clone())
+            .filter(|m| !methods.contains(m))
+            .collect();
+        extra.sort();
+        extra.dedup();
+        methods.extend(extra);
+        methods.retain(|m| groups.keys().any(|(g, _)| g == m));
+        let mut rows = Vec::new();
+        for m in &methods {
+            for ((gm, it), rs) in &groups {
+                if gm != m {
+                    continue;
+                }
+                // Sort by seed so that floating-point sums are order-independent.
+                let mut rs = rs.clone();
+                rs.sort_by_key(|r| r.seed);
+                let mttf: Vec<f64> = rs.iter().map(|r| r.mttf_s).collect();
+                let crashes: Vec<f64> = rs.iter().map(|r| r.training_crashes as f64).collect();
+                let completed = rs
+                    .iter()
+                    .map(|r| {
+                        let n = r.eval_flight_times_s.len().max(1) as f64;
+                        r.eval_completed as f64 / n
+                    })
+                    .sum::<f64>()
+                    / rs.len().max(1) as f64;
+                rows.push(SummaryRow {
+                    method: m.clone(),
+                    iteration: *it,
+                    mttf_s: mean_interval(&mttf, level),
+                    crashes: mean_interval(&crashes, level),
+                    completed_fraction: completed,
+                });
+            }
+        }
+        Summary {
+            name: experiment
+                .map(|e| e.config.name.clone())
+                .unwrap_or_else(|| "experiment".into()),
+            level,
+            methods,
+            rows,
+            max_flight_time_s: experiment.map(|e| e.config.evaluation.max_flight_time_s),
+        }
+    }
+
+    /// The rows of one method, by iteration.
+    pub fn rows_of<'a>(&'a self, method: &'a str) -> impl Iterator<Item = &'a SummaryRow> + 'a {
+        self.rows.iter().filter(move |r| r.method == method)
+    }
+
+    /// The last iteration's row of each method.
+    pub fn final_rows(&self) -> Vec<&SummaryRow> {
+        self.methods
+            .iter()
+            .filter_map(|m| self.rows_of(m).max_by_key(|r| r.iteration))
+            .collect()
+    }
+
+    fn cells(&self, rows: &[&SummaryRow]) -> (Vec<&'static str>, Vec<Vec<String>>) {
+        let header = vec![
+            "method",
+            "iteration",
+            "seeds",
+            "MTTF (s)",
+            "crashes / iteration",
+            "capped flights",
+        ];
+        let body = rows
+            .iter()
+            .map(|r| {
+                vec![
+                    r.method.clone(),
+                    r.iteration.to_string(),
+                    r.mttf_s.n.to_string(),
+                    fmt_interval(&r.mttf_s, 1),
+                    fmt_interval(&r.crashes, 2),
+                    format!("{:.0} %", r.completed_fraction * 100.0),
+                ]
+            })
+            .collect();
+        (header, body)
+    }
+
+    /// An aligned plain-text table of every row.
+    pub fn to_text(&self) -> String {
+        let rows: Vec<&SummaryRow> = self.rows.iter().collect();
+        let (header, body) = self.cells(&rows);
+        let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+        for row in &body {
+            for (w, c) in widths.iter_mut().zip(row) {
+                *w = (*w).max(c.chars().count());
+            }
+        }
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "{}: mean over seeds ± {:.0} % Student-t half-width",
+            self.name,
+            self.level * 100.0
+        );
+        let line = |cells: Vec<String>, out: &mut String| {
+            let parts: Vec<String> = cells
+                .iter()
+                .zip(&widths)
+                .enumerate()
+                .map(|(i, (c, w))| {
+                    let pad = w.saturating_sub(c.chars().count());
+                    if i == 0 {
+                        format!("{c}{}", " ".repeat(pad))
+                    } else {
+                        format!("{}{c}", " ".repeat(pad))
+                    }
+                })
+                .collect();
+            let _ = writeln!(out, "{}", parts.join("  ").trim_end());
+        };
+        line(header.iter().map(|s| s.to_string()).collect(), &mut out);
+        let total: usize = widths.iter().sum::<usize>() + 2 * widths.len().saturating_sub(1);
+        let _ = writeln!(out, "{}", "-".repeat(total));
+        let mut last_method: Option<&str> = None;
+        for (row, r) in body.into_iter().zip(&rows) {
+            if last_method.is_some_and(|m| m != r.method) {
+                let _ = writeln!(out);
+            }
+            last_method = Some(&r.method);
+            line(row, &mut out);
+        }
+        out
+    }
+
+    /// A markdown document: the final iteration per method, then every row.
+    pub fn to_markdown(&self) -> String {
+        let mut out = String::new();
+        let _ = writeln!(out, "# {}\n", self.name);
+        let _ = writeln!(
+            out,
+            "Mean over seeds ± half-width of the two-sided {:.0} % Student-t interval \
+             (`t_(1-a/2, n-1) s / sqrt(n)`, `s` the sample standard deviation over seeds; \
+             each seed's MTTF is the mean of its evaluation flights{}). Iterations are \
+             0-based: iteration `i` evaluates the policy trained on the data of iterations \
+             `0..=i`.\n",
+            self.level * 100.0,
+            match self.max_flight_time_s {
+                Some(c) => format!(", each capped at {c} s"),
+                None => String::new(),
+            }
+        );
+        let table = |rows: &[&SummaryRow], out: &mut String| {
+            let (header, body) = self.cells(rows);
+            let _ = writeln!(out, "| {} |", header.join(" | "));
+            let seps: Vec<&str> = header
+                .iter()
+                .enumerate()
+                .map(|(i, _)| if i == 0 { "---" } else { "---:" })
+                .collect();
+            let _ = writeln!(out, "| {} |", seps.join(" | "));
+            for row in body {
+                let row: Vec<String> = row.iter().map(|c| c.replace('|', "\\|")).collect();
+                let _ = writeln!(out, "| {} |", row.join(" | "));
+            }
+        };
+        let _ = writeln!(out, "## Final iteration\n");
+        table(&self.final_rows(), &mut out);
+        let _ = writeln!(out, "\n## Every iteration\n");
+        let rows: Vec<&SummaryRow> = self.rows.iter().collect();
+        table(&rows, &mut out);
+        out
+    }
+}
+
+/// `mean ± half-width` (or the mean alone) with `decimals` digits.
+fn fmt_interval(i: &Interval, decimals: usize) -> String {
+    match i.half_width {
+        Some(h) => format!("{:.d$} ± {:.d$}", i.mean, h, d = decimals),
+        None => format!("{:.d$}", i.mean, d = decimals),
+    }
+}

@@ -1,0 +1,9 @@
+//! Integration tests of plato-experiments (one test binary).
+
+mod cli;
+mod common;
+mod config;
+mod presets;
+mod runner;
+mod stats;
+mod summary;

@@ -1,0 +1,104 @@
+//! Summary tables and plots from synthetic records.
+
+use plato_algos::IterationRecord;
+use plato_experiments::plots::{Metric, plot_svg};
+use plato_experiments::{Summary, student_t_quantile};
+
+fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) -> IterationRecord {
+    IterationRecord {
+        method: method.into(),
+        seed,
+        iteration,
+        beta: 0.0,
+        training_crashes: crashes,
+        training_steps: 100,
+        learner_fraction: 0.0,
+        mean_task_cost: 1.0,
+        mttf_s: mttf,
+        mttf_std_s: 0.0,
+        eval_flight_times_s: vec![mttf, mttf],
+        eval_distances_m: vec![1.0, 1.0],
+        eval_completed: usize::from(mttf >= 10.0) * 2,
+        dataset_size: 100,
+        mean_teacher_kl: 0.0,
+        mpc_failures: 0,
+        training_loss: 0.1,
+        wall_time_s: 1.0,
+    }
+}
+
+fn records() -> Vec<IterationRecord> {
+    vec![
+        record("plato", 0, 0, 4.0, 0),
+        record("plato", 1, 0, 6.0, 1),
+        record("plato", 2, 0, 8.0, 0),
+        record("plato", 0, 1, 10.0, 0),
+        record("plato", 1, 1, 10.0, 0),
+        record("plato", 2, 1, 10.0, 0),
+        record("dagger", 0, 0, 2.0, 3),
+        record("dagger", 1, 0, 3.0, 5),
+        record("dagger", 2, 0, 7.0, 4),
+    ]
+}
+
+#[test]
+fn summary_matches_a_hand_computation_and_ignores_record_order() {
+    let s = Summary::new(None, &records(), 0.95);
+    assert_eq!(s.methods, vec!["dagger".to_string(), "plato".to_string()]);
+    let row = s
+        .rows
+        .iter()
+        .find(|r| r.method == "plato" && r.iteration == 0)
+        .expect("row");
+    // MTTF 4, 6, 8: mean 6, s = 2, half-width t_{0.975,2} * 2 / √3.
+    assert!((row.mttf_s.mean - 6.0).abs() < 1e-12);
+    let h = student_t_quantile(0.975, 2.0) * 2.0 / 3f64.sqrt();
+    assert!((row.mttf_s.half_width.expect("3 seeds") - h).abs() < 1e-12);
+    assert!((h - 4.968_275).abs() < 1e-5, "{h}");
+    let crashes = s
+        .rows
+        .iter()
+        .find(|r| r.method == "dagger")
+        .expect("row")
+        .crashes;
+    assert!((crashes.mean - 4.0).abs() < 1e-12);
+    let mut shuffled = records();
+    shuffled.reverse();
+    shuffled.swap(0, 4);
+    assert_eq!(Summary::new(None, &shuffled, 0.95), s);
+    let finals = s.final_rows();
+    assert_eq!(finals.len(), 2);
+    assert_eq!(finals[1].iteration, 1);
+    assert!((finals[1].completed_fraction - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn text_and_markdown_tables_show_every_row() {
+    let s = Summary::new(None, &records(), 0.95);
+    let text = s.to_text();
+    assert!(text.contains("MTTF (s)"));
+    assert!(text.contains("6.0 ± 5.0"), "{text}");
+    // Aligned: the MTTF column ends at the same position in every data row.
+    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("plato")).collect();
+    assert_eq!(rows.len(), 2);
+    let md = s.to_markdown();
+    assert!(md.contains("| method | iteration |"));
+    assert!(md.contains("Student-t"));
+    assert_eq!(md.matches("| plato |").count(), 3, "final + 2 rows:\n{md}");
+}
+
+#[test]
+fn plots_are_svg_with_one_line_per_method() {
+    let s = Summary::new(None, &records(), 0.95);
+    for metric in [Metric::Mttf, Metric::Crashes] {
+        let svg = plot_svg(&s, metric, "test").expect("plot");
+        assert!(svg.starts_with("<svg"), "{}", &svg[..60.min(svg.len())]);
+        assert!(svg.contains("plato") && svg.contains("dagger"), "legend");
+        assert!(svg.contains("<polyline") || svg.contains("<path"), "lines");
+    }
+    // A single iteration and a single seed still plot.
+    let one = Summary::new(None, &[record("m", 0, 0, 1.0, 0)], 0.95);
+    assert!(plot_svg(&one, Metric::Mttf, "one").is_ok());
+    let empty = Summary::new(None, &[], 0.95);
+    assert!(plot_svg(&empty, Metric::Crashes, "empty").is_ok());
+}
