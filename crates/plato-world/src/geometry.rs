@@ -226,6 +226,19 @@ impl WallBox {
         max_distance: f64,
     ) -> Option<RayHit> {
         let (c, s) = self.axes();
+        self.cast_ray_cs(c, s, origin, direction, max_distance)
+    }
+
+    /// [`Self::cast_ray`] with `(cos yaw, sin yaw)` precomputed.
+    #[inline]
+    pub(crate) fn cast_ray_cs(
+        &self,
+        c: f64,
+        s: f64,
+        origin: &Vector3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<RayHit> {
         let px = origin.x - self.centre.x;
         let py = origin.y - self.centre.y;
         // World -> box frame: rotate by -yaw.
@@ -273,6 +286,17 @@ impl WallBox {
     #[inline]
     pub fn signed_distance(&self, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
         let (c, s) = self.axes();
+        self.signed_distance_cs(c, s, p)
+    }
+
+    /// [`Self::signed_distance`] with `(cos yaw, sin yaw)` precomputed.
+    #[inline]
+    pub(crate) fn signed_distance_cs(
+        &self,
+        c: f64,
+        s: f64,
+        p: &Vector3<f64>,
+    ) -> (f64, Vector3<f64>) {
         let px = p.x - self.centre.x;
         let py = p.y - self.centre.y;
         let half_h = 0.5 * self.height;

@@ -31,13 +31,15 @@ pub struct ObstacleIndex {
     obstacles: Vec<Obstacle>,
     /// Horizontal bounding circle `(x, y, radius)` of each obstacle (m).
     circles: Vec<[f64; 3]>,
+    /// `(cos yaw, sin yaw)` of each wall (unused for cylinders).
+    trig: Vec<[f64; 2]>,
     bvh: Bvh,
     origin: Vector2<f64>,
 }
 
 /// Most candidates gathered by [`ObstacleIndex::cast_rays`] (on the stack);
 /// beyond it the rays are cast one by one.
-pub const BATCH_CANDIDATES: usize = 512;
+pub const BATCH_CANDIDATES: usize = 256;
 
 #[derive(Clone, Copy, Default)]
 struct Candidate {
@@ -109,9 +111,20 @@ impl ObstacleIndex {
                 ],
             })
             .collect();
+        let trig = obstacles
+            .iter()
+            .map(|o| match o {
+                Obstacle::Cylinder(_) => [1.0, 0.0],
+                Obstacle::Wall(w) => {
+                    let (s, c) = w.yaw.sin_cos();
+                    [c, s]
+                }
+            })
+            .collect();
         Self {
             obstacles,
             circles,
+            trig,
             bvh,
             origin,
         }
@@ -125,6 +138,36 @@ impl ObstacleIndex {
     /// The local origin (m).
     pub fn origin(&self) -> Vector2<f64> {
         self.origin
+    }
+
+    /// Exact ray test of obstacle `i`.
+    #[inline(always)]
+    fn leaf_ray(
+        &self,
+        i: usize,
+        origin: &Vector3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<RayHit> {
+        match &self.obstacles[i] {
+            Obstacle::Cylinder(c) => c.cast_ray(origin, direction, max_distance),
+            Obstacle::Wall(w) => {
+                let [c, s] = self.trig[i];
+                w.cast_ray_cs(c, s, origin, direction, max_distance)
+            }
+        }
+    }
+
+    /// Exact signed distance of `p` to obstacle `i`.
+    #[inline(always)]
+    fn leaf_distance(&self, i: usize, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        match &self.obstacles[i] {
+            Obstacle::Cylinder(c) => c.signed_distance(p),
+            Obstacle::Wall(w) => {
+                let [c, s] = self.trig[i];
+                w.signed_distance_cs(c, s, p)
+            }
+        }
     }
 
     #[inline(always)]
@@ -151,7 +194,6 @@ impl ObstacleIndex {
         if centre.z > 0.0 {
             let p = self.local(centre);
             let pf = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
-            let obstacles = &self.obstacles;
             let bound = (centre.z as f32) * (1.0 + 1e-6) + 1e-6;
             let _ = self.bvh.find_best(
                 bound,
@@ -162,7 +204,7 @@ impl ObstacleIndex {
                         .length()
                 },
                 |leaf, _| {
-                    let (d, g) = obstacles[leaf as usize].signed_distance(centre);
+                    let (d, g) = self.leaf_distance(leaf as usize, centre);
                     if d < best.get().0 {
                         best.set((d, g));
                     }
@@ -174,13 +216,12 @@ impl ObstacleIndex {
         if best <= 0.0 {
             // Penetrating (or below ground): visit every box containing p.
             let p = self.local(centre);
-            let obstacles = &self.obstacles;
             self.bvh.traverse(|node: &BvhNode| {
                 if node_distance2(node, &p) > 0.0 {
                     return TraversalAction::Prune;
                 }
                 if let Some(i) = node.leaf_data() {
-                    let (d, g) = obstacles[i as usize].signed_distance(centre);
+                    let (d, g) = self.leaf_distance(i as usize, centre);
                     if d < best {
                         best = d;
                         gradient = g;
@@ -206,13 +247,12 @@ impl ObstacleIndex {
         let p = self.local(centre);
         let r2 = radius * radius;
         let mut hit = false;
-        let obstacles = &self.obstacles;
         self.bvh.traverse(|node: &BvhNode| {
             if node_distance2(node, &p) > r2 {
                 return TraversalAction::Prune;
             }
             if let Some(i) = node.leaf_data()
-                && obstacles[i as usize].signed_distance(centre).0 <= radius
+                && self.leaf_distance(i as usize, centre).0 <= radius
             {
                 hit = true;
                 return TraversalAction::EarlyExit;
@@ -251,10 +291,9 @@ impl ObstacleIndex {
             Vec3::new(direction.x as f32, direction.y as f32, direction.z as f32),
         );
         let max_f32 = ((best_t.min(1e30)) as f32) * (1.0 + 1e-6) + 1e-4;
-        let obstacles = &self.obstacles;
         let _ = self.bvh.cast_ray(&ray, max_f32, |leaf, _| {
             let (bt, b) = best.get();
-            let h = obstacles[leaf as usize].cast_ray(origin, direction, bt)?;
+            let h = self.leaf_ray(leaf as usize, origin, direction, bt)?;
             if b.is_none() || h.distance < bt {
                 best.set((h.distance, Some(h)));
             }
@@ -314,7 +353,8 @@ impl ObstacleIndex {
                     return TraversalAction::EarlyExit;
                 }
                 let c = circles[i as usize];
-                let near = (c[0] - origin.x).hypot(c[1] - origin.y) - c[2];
+                let (dx, dy) = (c[0] - origin.x, c[1] - origin.y);
+                let near = (dx * dx + dy * dy).sqrt() - c[2];
                 cand[n] = Candidate { index: i, near };
                 n += 1;
             }
@@ -334,7 +374,7 @@ impl ObstacleIndex {
                 continue;
             }
             let (mut best_t, mut best) = ground_hit(origin, d, max_distance);
-            let a = d.x.hypot(d.y);
+            let a = (d.x * d.x + d.y * d.y).sqrt();
             for c in cand.iter() {
                 if c.near > best_t * a + 1e-9 {
                     break;
@@ -342,10 +382,11 @@ impl ObstacleIndex {
                 let circle = circles[c.index as usize];
                 let rx = circle[0] - origin.x;
                 let ry = circle[1] - origin.y;
-                if (rx * d.y - ry * d.x).abs() > circle[2] * a {
+                let reach = circle[2] * a;
+                if (rx * d.y - ry * d.x).abs() > reach || rx * d.x + ry * d.y < -reach {
                     continue;
                 }
-                if let Some(h) = self.obstacles[c.index as usize].cast_ray(origin, d, best_t)
+                if let Some(h) = self.leaf_ray(c.index as usize, origin, d, best_t)
                     && (best.is_none() || h.distance < best_t)
                 {
                     best_t = h.distance;
