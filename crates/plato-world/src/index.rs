@@ -22,10 +22,12 @@ pub const AABB_MARGIN: f64 = 1e-3;
 ///
 /// parry3d's [`Bvh`] holds one `f32` AABB per obstacle, expressed relative
 /// to a local origin (floating origin) and inflated by [`AABB_MARGIN`]; its
-/// depth-first [`Bvh::traverse`] (fixed-size stack, no allocation) drives
-/// pruning, with node tests done in `f64`. Leaves are tested with the exact
-/// analytic `f64` routines of [`crate::geometry`]. The ground plane z = 0 is
-/// handled analytically and is part of every query.
+/// traversals (best-first `cast_ray` / `find_best`, depth-first `traverse`;
+/// no allocation) decide which obstacles to visit. Leaves are tested with
+/// the exact analytic `f64` routines of [`crate::geometry`] and the best
+/// result is tracked in `f64`. The ground plane z = 0 is handled
+/// analytically and is part of every query. The scenes use one per streamed
+/// window; it is public for static obstacle sets.
 #[derive(Clone, Debug, Default)]
 pub struct ObstacleIndex {
     obstacles: Vec<Obstacle>,

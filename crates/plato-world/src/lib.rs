@@ -35,16 +35,29 @@
 //!
 //! parry3d 0.31 works in `f32` (glam). It provides the broad phase only: a
 //! [`parry3d::partitioning::Bvh`] over one AABB per obstacle, stored
-//! relative to a local origin at the window's centre (floating origin) and
-//! inflated by [`index::AABB_MARGIN`] (1 mm), traversed with its
-//! allocation-free depth-first `traverse`. Pruning tests on node boxes are
-//! done in `f64`. Every leaf test is an exact analytic `f64` routine
-//! ([`geometry`]): ray–vertical-cylinder (quadratic in the horizontal plane
-//! intersected with the slab `0 <= z <= height`), ray–box (slab method in
-//! the box frame), point–cylinder and point–box signed distance with
-//! gradient; the ground plane is handled analytically. Hence queries are
-//! exact to `f64` rounding at any distance from the origin (tested at
-//! x = 1000 m), with no GJK phantom hits on grazing rays.
+//! relative to a local origin at the streamed window's centre (floating
+//! origin) and inflated by [`index::AABB_MARGIN`] (1 mm, far above the
+//! `f32` spacing of local coordinates). Single rays use its best-first
+//! `Bvh::cast_ray` (SIMD slab tests), signed distances its best-first
+//! `Bvh::find_best` bounded by the ground distance; collision tests, the
+//! candidate gathering of [`Scene::cast_rays`] (used by the sensors: one
+//! traversal per fan, then per-ray culling by bounding circles) and the
+//! penetration case use its allocation-free depth-first `Bvh::traverse`.
+//! Every leaf test is an exact analytic `f64` routine ([`geometry`]):
+//! ray–vertical-cylinder (quadratic in the horizontal plane intersected with
+//! the slab `0 <= z <= height`), ray–box (slab method in the box frame),
+//! point–cylinder and point–box signed distance with gradient; the ground
+//! plane is analytic too. The closest hit / distance is tracked in `f64`, so
+//! `f32` only ever decides which boxes to visit, conservatively. Results are
+//! therefore exact to `f64` rounding at any distance from the origin (tested
+//! at x = 1 km and 10 km), with no GJK phantom hits on grazing rays (tested
+//! down to 1e-8 m from tangency).
+//!
+//! Hot queries (`signed_distance`, `collides`, `cast_ray`, `cast_rays`,
+//! [`Sensor::sense`], [`ObservationBuilder::build`]) do not allocate: parry's
+//! traversal stack is a fixed-size inline array (spilling only beyond depth
+//! 32) and the batch buffers live on the stack. [`Scene::advance`]
+//! allocates when the window moves to a new chunk (about 0.1 ms per 10 m).
 //!
 //! ## Example
 //!

@@ -226,6 +226,15 @@ fn far_from_origin_rays_are_exact() {
     let c = canyon_at(1000.0, 8);
     report("canyon x=1000 random", &random_rays(&c, 8, 3000, 2.5));
     report("canyon x=1000 grazing", &grazing_wall_rays(&c, 9, 3000));
+    // And 10 km out (beyond any realistic flight).
+    let f = forest_at(10_000.0, 16);
+    report("forest x=10km random", &random_rays(&f, 16, 2000, 16.0));
+    let t = grazing_cylinder_rays(&f, 17, 2000);
+    report("forest x=10km grazing", &t);
+    assert_eq!(t.skipped, 0);
+    let c = canyon_at(10_000.0, 18);
+    report("canyon x=10km random", &random_rays(&c, 18, 2000, 2.5));
+    report("canyon x=10km grazing", &grazing_wall_rays(&c, 19, 2000));
 }
 
 #[test]
