@@ -69,8 +69,13 @@ fn bench_solver(c: &mut Criterion) {
             .solve(&quad, &cost, &(), 0.0, &x0, Some(&hover))
             .expect("solve");
         eprintln!(
-            "cold solve: {} iterations, cost {:.4} -> {:.4}, {:?}",
-            sol.stats.iterations, sol.stats.initial_cost, sol.stats.cost, sol.stats.termination
+            "cold solve: {} iterations, {} rollouts, {} Jacobian evaluations, cost {:.4} -> {:.4}, {:?}",
+            sol.stats.iterations,
+            sol.stats.rollouts,
+            sol.stats.jacobian_evaluations,
+            sol.stats.initial_cost,
+            sol.stats.cost,
+            sol.stats.termination
         );
     }
 

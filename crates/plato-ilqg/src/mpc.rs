@@ -183,6 +183,13 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
         self.has_plan = false;
     }
 
+    /// Drops the cached dynamics Jacobians of the plan (kept so that a warm
+    /// start from exactly the predicted state re-uses them). Results are
+    /// unchanged, only the next step is slower; useful to check the cache.
+    pub fn forget_derivatives(&mut self) {
+        self.solver.invalidate_derivatives();
+    }
+
     /// Whether a plan is available to warm-start the next step.
     pub fn has_plan(&self) -> bool {
         self.has_plan

@@ -798,16 +798,16 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             if alpha != 0.0 {
                 u += self.sol.feedforward[t] * alpha;
             }
-            if t > 0 {
+            // On the nominal state the feedback term is exactly zero (skip
+            // `difference`, whose round-off could break the reuse below).
+            let same_state = t == 0 || x == self.sol.states[t];
+            if !same_state {
                 let dx = dynamics.difference(&self.sol.states[t], &x);
                 u += self.sol.gains[t] * dx;
             }
             let u = u.sup(&lower).inf(&upper);
             self.t_controls[t] = u;
-            on_nominal = on_nominal
-                && self.jac_valid[t]
-                && x == self.sol.states[t]
-                && u == self.sol.controls[t];
+            on_nominal = on_nominal && same_state && self.jac_valid[t] && u == self.sol.controls[t];
             let (l, p, next) = if fused {
                 let next = if on_nominal {
                     self.t_fx[t] = self.fx[t];

@@ -74,6 +74,35 @@ fn warm_start_reuses_the_previous_plan_and_reset_drops_it() {
 }
 
 #[test]
+fn jacobian_reuse_on_the_predicted_state_is_exact() {
+    let quad = quad();
+    let cost = point_to_point_cost(&quad, &goal());
+    // Budget 3: the solve often converges early, leaving differentiated plans.
+    let cfg = MpcConfig {
+        iterations_per_step: 3,
+        ..Default::default()
+    };
+    let mut a = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
+    let mut x = state_at_rest(&Vector3::zeros());
+    let mut reused = 0;
+    for _ in 0..30 {
+        let mut b = a.clone();
+        b.forget_derivatives();
+        let sa = a.step(&quad, &cost, &(), 0.0, &x);
+        let sb = b.step(&quad, &cost, &(), 0.0, &x);
+        assert_eq!(sa.mean, sb.mean);
+        assert_eq!(sa.covariance, sb.covariance);
+        assert_eq!(sa.gain, sb.gain);
+        assert_eq!(sa.stats.cost, sb.stats.cost);
+        assert_eq!(a.planned_states(), b.planned_states());
+        assert!(sa.stats.jacobian_evaluations <= sb.stats.jacobian_evaluations);
+        reused += sb.stats.jacobian_evaluations - sa.stats.jacobian_evaluations;
+        x = quad.step(&x, &sa.mean);
+    }
+    assert!(reused > 0);
+}
+
+#[test]
 fn action_prior_pulls_the_first_control() {
     let quad = quad();
     let cost = point_to_point_cost(&quad, &goal());
