@@ -1,14 +1,15 @@
 //! Criterion benches of plato-policy: single-observation inference, the
 //! policy Jacobian, and one training epoch on 10,000 samples, for the
 //! laser network (40 → 40 → 40 → 4) and the camera network (110 → 40 → 40 → 4).
-//! All data are seeded.
+//! Training epochs are measured with the default f32 passes and with all-f64
+//! arithmetic. All data are seeded.
 
 use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DMatrix, SMatrix, SVector};
-use plato_policy::{Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig, Trainer};
+use plato_policy::{Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig, Trainer};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -50,21 +51,26 @@ fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
         b.iter(|| black_box(model.mean_jacobian(black_box(&obs), &mut jac).expect("jac")))
     });
 
-    let config = TrainConfig::default();
-    let mut train_model = model.clone();
-    let mut trainer = Trainer::new(&mut train_model, &data, &config).expect("trainer");
     let mut group = c.benchmark_group(name);
     group
         .sample_size(30)
         .measurement_time(Duration::from_secs(6));
-    group.bench_function("epoch_10k_batch64", |b| {
-        b.iter(|| black_box(trainer.epoch(&mut train_model, &data).expect("epoch")))
-    });
+    for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
+        let config = TrainConfig {
+            arithmetic,
+            ..TrainConfig::default()
+        };
+        let mut train_model = model.clone();
+        let mut trainer = Trainer::new(&mut train_model, &data, &config).expect("trainer");
+        group.bench_function(format!("epoch_10k_batch64_{label}"), |b| {
+            b.iter(|| black_box(trainer.epoch(&mut train_model, &data).expect("epoch")))
+        });
+    }
     let one = TrainConfig {
         epochs: 1,
         ..TrainConfig::default()
     };
-    group.bench_function("fit_1_epoch_10k", |b| {
+    group.bench_function("fit_1_epoch_10k_f32", |b| {
         b.iter(|| {
             let mut m = model.clone();
             black_box(m.fit(&data, &one).expect("fit"))

@@ -98,18 +98,28 @@ impl MlpConfig {
     }
 }
 
-/// Arithmetic of the minibatch passes during training.
+/// Arithmetic of the minibatch forward/backward passes during training.
+///
+/// Either way the master weights, the Adam moments and step, the loss and
+/// the output-layer gradient are `f64`, and [`GaussianMlp::loss`],
+/// [`GaussianMlp::loss_and_gradient`], [`Policy::act`] and
+/// [`GaussianMlp::mean_jacobian`] are always `f64`.
+///
+/// [`GaussianMlp::loss`]: crate::GaussianMlp::loss
+/// [`GaussianMlp::loss_and_gradient`]: crate::GaussianMlp::loss_and_gradient
+/// [`GaussianMlp::mean_jacobian`]: crate::GaussianMlp::mean_jacobian
+/// [`Policy::act`]: crate::Policy::act
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Arithmetic {
-    /// Everything in `f64`.
+    /// Activations and backpropagated gradients in `f32`, as Caffe (the
+    /// paper's framework) trains: about 1.3× faster per epoch here. The
+    /// minibatch gradient then differs from the exact `f64` one by `f32`
+    /// rounding (relative ~1e-6), which does not matter to Adam. Default.
     #[default]
-    F64,
-    /// Forward/backward passes in `f32` (as Caffe trains), with the master
-    /// weights, Adam state, loss and output gradient in `f64`. About 1.5×
-    /// faster on AVX-512 hardware; the gradient differs from the `f64` one
-    /// by `f32` rounding (relative ~1e-6).
     F32,
+    /// Everything in `f64`.
+    F64,
 }
 
 /// Adam and minibatch settings for [`GaussianMlp::fit`](crate::GaussianMlp::fit).
@@ -136,7 +146,7 @@ pub struct TrainConfig {
     pub epochs: usize,
     /// Seed of the minibatch shuffling (ChaCha8). Default 0.
     pub seed: u64,
-    /// Arithmetic of the forward/backward passes. Default `F64`.
+    /// Arithmetic of the forward/backward passes. Default [`Arithmetic::F32`].
     pub arithmetic: Arithmetic,
 }
 
@@ -151,7 +161,7 @@ impl Default for TrainConfig {
             batch_size: 64,
             epochs: 20,
             seed: 0,
-            arithmetic: Arithmetic::F64,
+            arithmetic: Arithmetic::F32,
         }
     }
 }

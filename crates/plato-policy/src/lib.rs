@@ -60,11 +60,28 @@
 //! normalised targets summed over controls. A control with zero precision
 //! has no influence on the weights. [`GaussianMlp::loss`] returns `L`;
 //! minibatch gradients are of the same mean over the batch, plus
-//! `weight_decay · W` on the weights if configured. Adam (Kingma & Ba, with
-//! bias correction) steps once per shuffled minibatch; the shuffling is
-//! deterministic from [`TrainConfig::seed`]. A second [`GaussianMlp::fit`]
-//! warm-starts from the current weights (Adam moments restart at zero).
+//! `weight_decay · W` on the weights (not biases) if configured.
 //!
+//! ## Training
+//!
+//! Each epoch shuffles the samples (ChaCha8 seeded from
+//! [`TrainConfig::seed`], so training is deterministic) and takes one Adam
+//! step per minibatch (default 64):
+//!
+//! ```text
+//! m ← β₁ m + (1−β₁) g,   v ← β₂ v + (1−β₂) g²,
+//! θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ))
+//! ```
+//!
+//! (Kingma & Ba's bias-corrected update, with the corrections folded into
+//! the step size and ε). A second [`GaussianMlp::fit`] warm-starts from the
+//! current weights with the frozen normalisation (the Adam moments restart
+//! at zero, as a fresh Caffe solver would), so its `initial_loss` equals the
+//! previous `final_loss` on the same data. The forward/backward passes run
+//! in `f32` by default ([`Arithmetic::F32`], as Caffe trains; master weights,
+//! moments, loss and the loss/gradient API stay `f64`) or entirely in `f64`
+//! ([`Arithmetic::F64`]).
+
 //! ## The covariance
 //!
 //! After fitting, `Σ_θ = P̄⁻¹` with `P̄ = (1/N) Σ_i P_i` in raw units (so
@@ -76,12 +93,17 @@
 //! ## Allocation and threads
 //!
 //! [`Policy::act`] and [`GaussianMlp::mean_jacobian`] take `&self` and use a
-//! per-thread scratch buffer (grown once per thread), so they do not allocate
-//! in steady state and the model is `Send + Sync`. Training preallocates its
-//! minibatch buffers once per [`Trainer`]; the matrix products go through
-//! nalgebra's `gemm` on views of those buffers (which uses `matrixmultiply`,
-//! runtime-detected AVX2/AVX-512 kernels; note that `matrixmultiply` itself
-//! allocates a small packing buffer inside each product).
+//! per-thread scratch buffer (a `thread_local!` `Vec`, grown once per thread
+//! to the largest network it evaluates), so they do not allocate in steady
+//! state and the model is `Send + Sync` (share it by reference across
+//! threads). Training preallocates its minibatch buffers once per
+//! [`Trainer`] (one per [`GaussianMlp::fit`]); nothing in this crate
+//! allocates per sample or per minibatch. The minibatch matrix products go
+//! through nalgebra's `gemm` on views of those buffers, which runs
+//! `matrixmultiply`'s runtime-detected AVX2/AVX-512 kernels (`matrixmultiply`
+//! itself allocates its packing buffer inside each product; that is outside
+//! this crate's control). The output layer is padded to 8 rows inside the
+//! batch buffers so its products take the same SIMD path.
 //!
 //! ## Example
 //!

@@ -98,7 +98,19 @@ fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
 fn affine(w: &[f64], b: &[f64], x: &[f64], z: &mut [f64]) {
     let out = b.len();
     z.copy_from_slice(b);
-    for (col, &xj) in w.chunks_exact(out).zip(x) {
+    // Four columns per sweep over z (fewer loads and stores of z).
+    let mut cols = w.chunks_exact(4 * out);
+    let mut xs = x.chunks_exact(4);
+    for (c4, x4) in (&mut cols).zip(&mut xs) {
+        let (c0, rest) = c4.split_at(out);
+        let (c1, rest) = rest.split_at(out);
+        let (c2, c3) = rest.split_at(out);
+        let (x0, x1, x2, x3) = (x4[0], x4[1], x4[2], x4[3]);
+        for ((((zi, a), b), c), d) in z.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+            *zi += x0 * a + x1 * b + x2 * c + x3 * d;
+        }
+    }
+    for (col, &xj) in cols.remainder().chunks_exact(out).zip(xs.remainder()) {
         if xj != 0.0 {
             for (zi, wi) in z.iter_mut().zip(col) {
                 *zi += xj * wi;
@@ -477,42 +489,69 @@ impl<const NU: usize> GaussianMlp<NU> {
         }
         let fwd = self.forward_len();
         let max_w = self.sizes.iter().copied().max().unwrap_or(1);
+        let max_wt = self
+            .sizes
+            .windows(2)
+            .map(|w| w[0] * w[1])
+            .max()
+            .unwrap_or(1);
         let n_layers = self.sizes.len() - 1;
         let act = self.config.activation;
-        let mean = with_scratch(fwd + 2 * max_w, |buf| {
-            let (acts, tmp) = buf.split_at_mut(fwd);
+        let mean = with_scratch(fwd + max_wt + 2 * NU * max_w, |buf| {
+            let (acts, rest) = buf.split_at_mut(fwd);
             let mean = self.forward_into(observation, acts);
-            let (ga, gb) = tmp.split_at_mut(max_w);
-            // Start offsets of each layer's activations inside `acts`.
+            let (wt, rest) = rest.split_at_mut(max_wt);
+            let (ga, gb) = rest.split_at_mut(NU * max_w);
+            // Reverse mode for all NU outputs at once: g_k = ∂ŷ_k/∂z_l for
+            // the pre-activation z_l of layer l, starting from e_k at the
+            // output. h_k = W_lᵀ g_k is formed as a sum of columns of W_lᵀ
+            // (a transposed copy, so the loops are contiguous and skip the
+            // zeros of g_k that ReLU produces).
+            let mut g: &mut [f64] = ga;
+            let mut h: &mut [f64] = gb;
             for k in 0..NU {
-                // g = ∂y_k/∂(pre-activation of the output layer) = e_k.
-                let mut g: &mut [f64] = &mut *ga;
-                let mut h: &mut [f64] = &mut *gb;
-                g[..NU].iter_mut().for_each(|v| *v = 0.0);
-                g[k] = 1.0;
-                let mut a_end = fwd - NU;
-                for l in (0..n_layers).rev() {
-                    let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
-                    let off = self.offsets[l];
-                    let w = &self.params[off..off + fan_in * fan_out];
-                    // h = Wᵀ g, then ⊙ σ'(a_l) for hidden l.
-                    let a_start = a_end - fan_in;
-                    let a = &acts[a_start..a_end];
-                    for ((hj, col), &aj) in
-                        h[..fan_in].iter_mut().zip(w.chunks_exact(fan_out)).zip(a)
-                    {
-                        let mut s = 0.0;
-                        for (wi, gi) in col.iter().zip(&g[..fan_out]) {
-                            s += wi * gi;
-                        }
-                        *hj = if l > 0 { s * act.derivative(aj, aj) } else { s };
+                let gk = &mut g[k * max_w..k * max_w + NU];
+                gk.iter_mut().for_each(|v| *v = 0.0);
+                gk[k] = 1.0;
+            }
+            let mut a_end = fwd - NU;
+            for l in (0..n_layers).rev() {
+                let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+                let off = self.offsets[l];
+                let w = &self.params[off..off + fan_in * fan_out];
+                let wt = &mut wt[..fan_in * fan_out];
+                for (j, col) in w.chunks_exact(fan_out).enumerate() {
+                    for (i, &v) in col.iter().enumerate() {
+                        wt[i * fan_in + j] = v;
                     }
-                    a_end = a_start;
-                    std::mem::swap(&mut g, &mut h);
                 }
+                let a_start = a_end - fan_in;
+                let a = &acts[a_start..a_end];
+                for k in 0..NU {
+                    let gk = &g[k * max_w..k * max_w + fan_out];
+                    let hk = &mut h[k * max_w..k * max_w + fan_in];
+                    hk.iter_mut().for_each(|v| *v = 0.0);
+                    for (&gi, row) in gk.iter().zip(wt.chunks_exact(fan_in)) {
+                        if gi != 0.0 {
+                            for (hv, wv) in hk.iter_mut().zip(row) {
+                                *hv += gi * wv;
+                            }
+                        }
+                    }
+                    if l > 0 {
+                        for (hv, &av) in hk.iter_mut().zip(a) {
+                            *hv *= act.derivative(av, av);
+                        }
+                    }
+                }
+                a_end = a_start;
+                std::mem::swap(&mut g, &mut h);
+            }
+            for k in 0..NU {
                 let sk = self.norm.output_std[k];
-                for j in 0..d {
-                    out[j * NU + k] = sk * g[j] * self.norm.input_inv_std[j];
+                let gk = &g[k * max_w..k * max_w + d];
+                for (j, (gv, is)) in gk.iter().zip(&self.norm.input_inv_std).enumerate() {
+                    out[j * NU + k] = sk * gv * is;
                 }
             }
             mean

@@ -183,6 +183,22 @@ impl Work {
     }
 }
 
+/// True if every entry is finite: `x · 0` is NaN exactly for NaN and ±∞,
+/// and eight independent accumulators keep the pass vectorised.
+fn all_finite<T: Real>(v: &[T]) -> bool {
+    let mut acc = [T::ZERO; 8];
+    let mut chunks = v.chunks_exact(8);
+    for c in &mut chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += *x * T::ZERO;
+        }
+    }
+    for (a, x) in acc.iter_mut().zip(chunks.remainder()) {
+        *a += *x * T::ZERO;
+    }
+    acc.iter().all(|a| *a == T::ZERO)
+}
+
 /// Adam update of one contiguous run of parameters; keeps the `T` copy of
 /// the weights in step with the f64 master weights.
 #[allow(clippy::too_many_arguments)]
@@ -194,8 +210,7 @@ fn adam_update<T: Real>(
     m: &mut [f64],
     v: &mut [f64],
     wd: f64,
-    (b1, b2, lr_t): (f64, f64, f64),
-    eps_t: T,
+    (b1, b2, lr_t, eps_t): (f64, f64, f64, f64),
 ) {
     for ((((pi, gi), wi), mi), vi) in p
         .iter_mut()
@@ -207,8 +222,7 @@ fn adam_update<T: Real>(
         let gi = gi.to_f64() + wd * *pi;
         *mi = b1 * *mi + (1.0 - b1) * gi;
         *vi = b2 * *vi + (1.0 - b2) * gi * gi;
-        let stepv = T::of(lr_t * *mi) / (T::of(*vi).sqrt() + eps_t);
-        *pi -= stepv.to_f64();
+        *pi -= lr_t * *mi / (vi.sqrt() + eps_t);
         *wi = T::of(*pi);
     }
 }
@@ -239,9 +253,7 @@ fn run_epoch<const NU: usize, T: Real>(
         let scale = 1.0 / idx.len() as f64;
         let batch_loss = work.pass(model, data, idx, Some(scale));
         let (pg, pw, lay) = work.gradient_weights_layout();
-        // inf·0 and NaN·0 are NaN: one vectorisable pass detects both.
-        let probe: f64 = pg.iter().map(|g| g.to_f64() * 0.0).sum();
-        if !(batch_loss.is_finite() && probe.is_finite()) {
+        if !(batch_loss.is_finite() && all_finite(pg)) {
             return Err(PolicyError::Diverged { epoch });
         }
         total += batch_loss;
@@ -249,13 +261,16 @@ fn run_epoch<const NU: usize, T: Real>(
         // Adam with the bias corrections folded into the step size and
         // epsilon (Kingma & Ba, end of section 2):
         // θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ)).
-        // Moments and master parameters are f64; the square root and
-        // division of the step are done in `T` (f32 in `Arithmetic::F32`,
-        // where the step's relative rounding of 1e-7 is immaterial).
+        // Moments, master parameters and the step are f64 in both
+        // arithmetics; the `T` copy of the weights is refreshed here.
         let bc1 = 1.0 - cfg.beta1.powi(*step);
         let bc2 = (1.0 - cfg.beta2.powi(*step)).sqrt();
-        let hyper = (cfg.beta1, cfg.beta2, cfg.learning_rate * bc2 / bc1);
-        let eps_t = T::of(cfg.epsilon * bc2);
+        let hyper = (
+            cfg.beta1,
+            cfg.beta2,
+            cfg.learning_rate * bc2 / bc1,
+            cfg.epsilon * bc2,
+        );
         let wd = cfg.weight_decay;
         let params = &mut model.params;
         for &(off, poff, fan_in, out, rows) in &lay[..n_layers] {
@@ -270,7 +285,6 @@ fn run_epoch<const NU: usize, T: Real>(
                     &mut v[r],
                     wd,
                     hyper,
-                    eps_t,
                 );
             } else {
                 for p in 0..fan_in {
@@ -284,7 +298,6 @@ fn run_epoch<const NU: usize, T: Real>(
                         &mut v[r],
                         wd,
                         hyper,
-                        eps_t,
                     );
                 }
             }
@@ -299,7 +312,6 @@ fn run_epoch<const NU: usize, T: Real>(
                 &mut v[r],
                 0.0,
                 hyper,
-                eps_t,
             );
         }
         start = end;

@@ -93,15 +93,15 @@ fn fits_smooth_nonlinear_map_on_held_out_data() {
     assert!(increases < 20, "{:?}", report.loss_per_epoch);
 }
 
-/// Mixed-precision training (f32 passes) learns the same map.
+/// All-f64 training learns the same map (the default is f32 passes).
 #[test]
-fn f32_arithmetic_also_learns() {
+fn f64_arithmetic_also_learns() {
     let target = Target::new(1);
     let train = sample_dataset(&target, 4000, 2);
     let test = sample_dataset(&target, 1000, 3);
     let mut policy = GaussianMlp::<4>::new(D, MlpConfig::default()).unwrap();
     let config = TrainConfig {
-        arithmetic: Arithmetic::F32,
+        arithmetic: Arithmetic::F64,
         ..train_config(60)
     };
     policy.fit(&train, &config).unwrap();
@@ -373,4 +373,43 @@ fn act_is_thread_safe() {
             assert_eq!(h.join().unwrap(), serial);
         }
     });
+}
+
+/// The f32 and f64 passes compute the same minibatch gradient up to
+/// rounding: Adam's first step is `−α·g/(|g| + ε)`, so one full-batch step
+/// from the same weights moves (almost) every parameter identically.
+#[test]
+fn f32_and_f64_first_steps_agree() {
+    let target = Target::new(21);
+    let data = sample_dataset(&target, 256, 22);
+    let start = GaussianMlp::<4>::new(D, MlpConfig::default()).unwrap();
+    let step = |arithmetic| {
+        let mut m = start.clone();
+        let config = TrainConfig {
+            arithmetic,
+            batch_size: 256,
+            epochs: 1,
+            ..TrainConfig::default()
+        };
+        m.fit(&data, &config).unwrap();
+        m.parameters()
+            .iter()
+            .zip(start.parameters())
+            .map(|(a, b)| a - b)
+            .collect::<Vec<f64>>()
+    };
+    let (d32, d64) = (step(Arithmetic::F32), step(Arithmetic::F64));
+    let lr = TrainConfig::default().learning_rate;
+    let moved = d64.iter().filter(|d| d.abs() > 0.5 * lr).count();
+    assert!(moved > d64.len() / 2, "{moved} of {} moved", d64.len());
+    let differ = d32
+        .iter()
+        .zip(&d64)
+        .filter(|(a, b)| (*a - *b).abs() > 1e-3 * lr)
+        .count();
+    assert!(
+        differ * 100 <= d64.len(),
+        "{differ} of {} differ",
+        d64.len()
+    );
 }
