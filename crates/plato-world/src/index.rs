@@ -49,6 +49,40 @@ struct Candidate {
     /// Lower bound (m) of the horizontal distance from the ray origin to the
     /// obstacle's footprint.
     near: f64,
+    /// Azimuth (rad, approximate, see [`fast_atan2`]) of the footprint's
+    /// bounding-circle centre seen from the ray origin.
+    theta: f64,
+    /// Upper bound (rad) of the angular half-width of the bounding circle.
+    half: f64,
+}
+
+/// Slack (rad) added to angular culling tests: well above twice the error
+/// bound of [`fast_atan2`] (1e-5 rad).
+const ANGLE_SLACK: f64 = 1e-4;
+
+/// Polynomial `atan2` with absolute error below 2e-5 rad, result in
+/// `[-pi, pi]`; used only for conservative culling.
+#[inline(always)]
+pub(crate) fn fast_atan2(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (mn, mx) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if mx == 0.0 {
+        return 0.0;
+    }
+    let t = mn / mx;
+    let s = t * t;
+    // Abramowitz & Stegun 4.4.49 on [0, 1]: |error| <= 1e-5 (2e-5 after
+    // the octant reduction in f64).
+    let mut r =
+        t * (0.999_866 + s * (-0.330_299_5 + s * (0.180_141 + s * (-0.085_133 + s * 0.020_835_1))));
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 { -r } else { r }
 }
 
 #[inline(always)]
@@ -308,10 +342,11 @@ impl ObstacleIndex {
     ///
     /// One traversal gathers the obstacles whose boxes meet the bounding box
     /// of all ray segments (at most [`BATCH_CANDIDATES`], else the rays are
-    /// cast one by one), sorted by a lower bound of their horizontal
-    /// distance; each ray then tests them in that order with a bounding-
-    /// circle rejection and the exact `f64` routine, stopping once the
-    /// remaining candidates are beyond its closest hit. No allocation.
+    /// cast one by one) and sorts them by the azimuth of their horizontal
+    /// bounding circle. Each ray visits only the candidates whose circle can
+    /// contain its azimuth (binary search, conservative angular bounds) and
+    /// not farther than its closest hit so far, and tests them with the
+    /// exact `f64` routine. No allocation.
     pub fn cast_rays(
         &self,
         origin: &Vector3<f64>,
@@ -356,8 +391,20 @@ impl ObstacleIndex {
                 }
                 let c = circles[i as usize];
                 let (dx, dy) = (c[0] - origin.x, c[1] - origin.y);
-                let near = (dx * dx + dy * dy).sqrt() - c[2];
-                cand[n] = Candidate { index: i, near };
+                let rho = (dx * dx + dy * dy).sqrt();
+                // asin(R / rho) <= (R / rho) / sqrt(1 - (R / rho)^2).
+                let sr = c[2] / rho;
+                let half = if sr < 0.99 {
+                    sr / (1.0 - sr * sr).sqrt()
+                } else {
+                    std::f64::consts::PI
+                };
+                cand[n] = Candidate {
+                    index: i,
+                    near: rho - c[2],
+                    theta: fast_atan2(dy, dx),
+                    half,
+                };
                 n += 1;
             }
             TraversalAction::Continue
@@ -369,7 +416,8 @@ impl ObstacleIndex {
             return;
         }
         let cand = &mut cand[..n];
-        cand.sort_unstable_by(|a, b| a.near.total_cmp(&b.near));
+        cand.sort_unstable_by(|a, b| a.theta.total_cmp(&b.theta));
+        let amax = cand.iter().fold(0.0_f64, |m, c| m.max(c.half)) + ANGLE_SLACK;
         for (d, o) in directions.iter().zip(out.iter_mut()) {
             if !d.iter().all(|v| v.is_finite()) {
                 *o = None;
@@ -377,22 +425,65 @@ impl ObstacleIndex {
             }
             let (mut best_t, mut best) = ground_hit(origin, d, max_distance);
             let a = (d.x * d.x + d.y * d.y).sqrt();
-            for c in cand.iter() {
+            let mut test = |c: &Candidate| {
                 if c.near > best_t * a + 1e-9 {
-                    break;
-                }
-                let circle = circles[c.index as usize];
-                let rx = circle[0] - origin.x;
-                let ry = circle[1] - origin.y;
-                let reach = circle[2] * a;
-                if (rx * d.y - ry * d.x).abs() > reach || rx * d.x + ry * d.y < -reach {
-                    continue;
+                    return;
                 }
                 if let Some(h) = self.leaf_ray(c.index as usize, origin, d, best_t)
                     && (best.is_none() || h.distance < best_t)
                 {
                     best_t = h.distance;
                     best = Some(h);
+                }
+            };
+            if a < 1e-9 {
+                // (Nearly) vertical: only footprints near the origin count.
+                for c in cand.iter() {
+                    if c.near <= 1e-6 {
+                        test(c);
+                    }
+                }
+                *o = best;
+                continue;
+            }
+            let phi = fast_atan2(d.y, d.x);
+            let visit = |c: &Candidate, test: &mut dyn FnMut(&Candidate)| {
+                let mut dth = phi - c.theta;
+                if dth > std::f64::consts::PI {
+                    dth -= std::f64::consts::TAU;
+                } else if dth < -std::f64::consts::PI {
+                    dth += std::f64::consts::TAU;
+                }
+                if dth.abs() <= c.half + ANGLE_SLACK {
+                    test(c);
+                }
+            };
+            if amax >= 1.0 {
+                for c in cand.iter() {
+                    visit(c, &mut test);
+                }
+            } else {
+                // Candidates sorted by azimuth: visit [phi - amax, phi + amax]
+                // (wrapped around ±pi).
+                use std::f64::consts::{PI, TAU};
+                let range = |lo: f64, hi: f64| {
+                    let i0 = cand.partition_point(|c| c.theta < lo);
+                    let i1 = cand.partition_point(|c| c.theta <= hi);
+                    i0..i1.max(i0)
+                };
+                let (lo, hi) = (phi - amax, phi + amax);
+                for c in &cand[range(lo, hi)] {
+                    visit(c, &mut test);
+                }
+                if lo < -PI {
+                    for c in &cand[range(lo + TAU, PI + 1.0)] {
+                        visit(c, &mut test);
+                    }
+                }
+                if hi > PI {
+                    for c in &cand[range(-PI - 1.0, hi - TAU)] {
+                        visit(c, &mut test);
+                    }
                 }
             }
             *o = best;
@@ -421,4 +512,23 @@ fn ground_hit(
         }
     }
     (max_distance, None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fast_atan2;
+
+    #[test]
+    fn fast_atan2_error_is_below_2e_5() {
+        let mut worst: f64 = 0.0;
+        for i in 0..100_000 {
+            let a = -std::f64::consts::PI + i as f64 * std::f64::consts::TAU / 100_000.0;
+            for r in [1e-3, 1.0, 1e3] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                worst = worst.max((fast_atan2(y, x) - y.atan2(x)).abs());
+            }
+        }
+        assert!(worst < 2e-5, "{worst}");
+        assert_eq!(fast_atan2(0.0, 0.0), 0.0);
+    }
 }

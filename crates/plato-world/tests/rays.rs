@@ -302,13 +302,25 @@ fn batched_rays_match_reference_and_single_casts() {
     for scene in &scenes {
         let mut tally = Tally::default();
         let (x0, x1) = scene.streamed_range();
-        for _ in 0..200 {
+        for i in 0..300 {
             let x = rng.random_range(x0 + 5.0..x1 - 5.0);
-            let o = Vector3::new(
+            let mut o = Vector3::new(
                 x,
                 scene.track_point(x).y + rng.random_range(-1.5..1.5),
                 rng.random_range(0.3..3.0),
             );
+            // Every third fan starts within 10 cm of a trunk surface (wide
+            // angular bounds, ray origins inside obstacles too).
+            if i % 3 == 0
+                && let Some(Obstacle::Cylinder(c)) = scene
+                    .obstacles()
+                    .iter()
+                    .find(|ob| matches!(ob, Obstacle::Cylinder(c) if (c.x - x).abs() < 3.0))
+            {
+                let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let r = c.radius + rng.random_range(-0.05..0.1);
+                o = Vector3::new(c.x + r * a.cos(), c.y + r * a.sin(), o.z);
+            }
             let n = rng.random_range(1..150);
             let max = if rng.random() { 5.0 } else { 20.0 };
             let dirs: Vec<_> = (0..n)
