@@ -1,5 +1,6 @@
 //! A minimal command line for the examples (no external parser):
-//! `--paper`, `--out DIR`, `--seeds N`, `--resume`, `--serial`, `--help`.
+//! `--paper`, `--out DIR`, `--seeds N`, `--resume`, `--serial`, `--help`,
+//! and for the generic `experiment` example `--config FILE` / `--preset NAME`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -18,6 +19,8 @@ options:
   --seeds N    use seeds 0..N instead of the preset's
   --resume     continue an interrupted run in the output folder (same configuration)
   --serial     run the jobs one after another instead of in parallel
+  --config F   (example `experiment` only) run the experiment file F
+  --preset P   (example `experiment` only) run preset P
   --help       print this text";
 
 /// Parsed command-line options.
@@ -35,6 +38,10 @@ pub struct CliArgs {
     pub serial: bool,
     /// `--help`.
     pub help: bool,
+    /// `--config FILE`: an experiment file.
+    pub config: Option<PathBuf>,
+    /// `--preset NAME`: a preset.
+    pub preset: Option<String>,
 }
 
 impl CliArgs {
@@ -70,6 +77,8 @@ impl CliArgs {
                 "--serial" => out.serial = true,
                 "--help" | "-h" => out.help = true,
                 "--out" => out.out = Some(PathBuf::from(value("--out")?)),
+                "--config" => out.config = Some(PathBuf::from(value("--config")?)),
+                "--preset" => out.preset = Some(value("--preset")?),
                 "--seeds" => {
                     let v = value("--seeds")?;
                     let n: usize = v.parse().map_err(|_| {
@@ -154,6 +163,10 @@ pub fn run_preset_example(name: &str) -> ExitCode {
         println!("example {name}: the paper's `{name}` experiment\n{USAGE}");
         return ExitCode::SUCCESS;
     }
+    if args.config.is_some() || args.preset.is_some() {
+        eprintln!("--config and --preset are for the `experiment` example\n{USAGE}");
+        return ExitCode::from(2);
+    }
     match run_preset(name, &args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -171,18 +184,31 @@ pub fn run_preset_example(name: &str) -> ExitCode {
 pub fn run_preset(name: &str, args: &CliArgs) -> Result<(), ExperimentError> {
     let p = preset(name)?;
     let experiment = args.apply(p.load(args.scale())?)?;
+    let what = format!("{}, {} scale", p.figure, args.scale().name());
+    run_and_report(&experiment, &what, args)
+}
+
+/// Runs `experiment` (with `args`' run options), prints the summary table
+/// and writes the report files into its output folder (see
+/// [`run_preset_example`]). `what` is printed after the name.
+///
+/// # Errors
+/// Any error of running or writing.
+pub fn run_and_report(
+    experiment: &Experiment,
+    what: &str,
+    args: &CliArgs,
+) -> Result<(), ExperimentError> {
     println!(
-        "{} ({}, {} scale): {} methods x {} seeds x {} iterations of {} s -> {}",
+        "{} ({what}): {} methods x {} seeds x {} iterations of {} s -> {}",
         experiment.config.name,
-        p.figure,
-        args.scale().name(),
         experiment.arms.len(),
         experiment.seeds.len(),
         experiment.iterations(),
         experiment.config.flight_time_s,
         experiment.output.display()
     );
-    let report = run(&experiment, &args.run_options())?;
+    let report = run(experiment, &args.run_options())?;
     if report.reused > 0 {
         println!(
             "resumed: {} stored records reused, {} computed ({} mismatches)",
@@ -194,7 +220,7 @@ pub fn run_preset(name: &str, args: &CliArgs) -> Result<(), ExperimentError> {
         .first()
         .zip(experiment.seeds.first())
         .map(|(a, s)| (a.label.as_str(), *s));
-    let out = write_report(&experiment, &report.records, picture)?;
+    let out = write_report(experiment, &report.records, picture)?;
     println!("\n{}", out.summary.to_text());
     if let Some(f) = &out.flight {
         println!(

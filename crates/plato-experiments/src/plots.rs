@@ -84,7 +84,8 @@ pub fn plot_svg(summary: &Summary, metric: Metric, title: &str) -> Result<String
     if metric == Metric::Mttf
         && let Some(cap) = summary.max_flight_time_s
     {
-        y_max = y_max.max(cap);
+        // The MTTF cannot exceed the cap: the axis ends just above it.
+        y_max = cap;
     }
     let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
     let x0 = -0.3;
@@ -122,11 +123,22 @@ pub fn plot_svg(summary: &Summary, metric: Metric, title: &str) -> Result<String
         for (k, method) in summary.methods.iter().enumerate() {
             let c = colour(k);
             let rows: Vec<&SummaryRow> = summary.rows_of(method).collect();
+            // Bands are clipped to what the metric can be: [0, cap] for the
+            // MTTF, [0, inf) for crashes.
+            let top = match metric {
+                Metric::Mttf => summary.max_flight_time_s.unwrap_or(f64::INFINITY),
+                Metric::Crashes => f64::INFINITY,
+            };
             let pts: Vec<(f64, f64, f64, f64)> = rows
                 .iter()
                 .map(|r| {
                     let (m, lo, hi) = metric.value(r);
-                    (r.iteration as f64, m, lo.max(0.0), hi)
+                    (
+                        r.iteration as f64,
+                        m,
+                        lo.clamp(0.0, top),
+                        hi.clamp(0.0, top),
+                    )
                 })
                 .filter(|(_, m, lo, hi)| m.is_finite() && lo.is_finite() && hi.is_finite())
                 .collect();

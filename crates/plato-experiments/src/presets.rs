@@ -3,24 +3,37 @@
 //!
 //! | preset | paper | world, sensor | methods (paper scale) |
 //! |---|---|---|---|
-//! | `canyon_laser` | Fig. 3a | canyon, laser | PLATO λ=1, supervised, DAgger ×4, coaching ×4 |
+//! | `canyon_laser` | Fig. 3a | canyon, laser | PLATO λ=10, supervised, DAgger ×4, coaching ×4 (λ=10) |
 //! | `canyon_camera` | Fig. 3b | canyon, camera | same |
 //! | `switching_camera` | Fig. 3c | canyon → forest → canyon, camera | same |
 //! | `forest_laser` | Fig. 3d | forest, laser | same |
 //! | `forest_camera` | Fig. 3e | forest, camera | same |
 //! | `forest_laser_commands` | Fig. 3f | forest, laser + velocity commands | same |
-//! | `lambda_sensitivity` | Fig. 4 | forest, camera | PLATO λ ∈ {0.1, 0.3, 1, 3, 10} |
-//! | `full_state_vs_observation` | Fig. 5a | forest, laser vs full state + local map | PLATO λ=1, both observations |
-//! | `mpc_gps_forest` | Fig. 5b | forest, laser | PLATO λ=1, MPC-GPS λ=1 with 4 conditions |
+//! | `lambda_sensitivity` | Fig. 4 | forest, camera | PLATO λ ∈ {1, 3, 10, 30, 100} (quick: {1, 10, 100}) |
+//! | `full_state_vs_observation` | Fig. 5a | forest, laser vs full state + local map | PLATO λ=10, both observations |
+//! | `mpc_gps_forest` | Fig. 5b | forest, laser | PLATO λ=10, MPC-GPS λ=10 with 4 conditions (quick: 2) |
 //!
 //! Scales: [`Scale::Paper`] is the paper's protocol (10 seeds, 10
 //! iterations of 2 minutes, 20 evaluation flights capped at 60 s; the cap
 //! is this crate's choice, the paper's figures give one per domain);
 //! [`Scale::Quick`] is small enough for a laptop (2 seeds, 4 iterations of
 //! 20 s, 6 evaluation flights capped at 20 s, fewer methods: PLATO,
-//! supervised, DAgger 1-0, coaching 1-0; `forest_camera` has PLATO, DAgger
-//! 1-0 and supervised). Output folders: `results/<name>` (quick) and
-//! `results/<name>_paper` (paper).
+//! supervised, DAgger 1-0, coaching 1-0; `forest_camera`, the main example,
+//! has PLATO, DAgger 1-0 and supervised with 4 seeds, 5 iterations of 30 s
+//! and 8 evaluation flights capped at 30 s). Output folders:
+//! `results/<name>` (quick) and `results/<name>_paper` (paper).
+//!
+//! Choices where the paper is silent: the KL weight λ = 10 (a quick scan
+//! on the forest with the camera over λ ∈ {1, 10, 100, 1000, 10000}: λ = 1
+//! behaves like supervised learning, λ ≥ 100 starts to crash during
+//! training like DAgger; the paper's rule is to raise λ until the
+//! teacher's cost rises), the evaluation cap, the noise levels (control 5
+//! rad/s, quaternion 0.01, velocities 0.05, laser 0.05 m, camera 0.01), and
+//! the switching world's section lengths: at paper scale the canyon lasts
+//! the first 5 iterations (1200 m at 2 m/s), then 3 iterations of forest
+//! (720 m), then canyon again; evaluation flights start at the track's
+//! start, so they fly the first canyon section. The files were written by
+//! `presets/generate.py`.
 
 use crate::config::{Experiment, ExperimentConfig};
 use crate::error::ExperimentError;

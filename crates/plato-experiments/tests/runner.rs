@@ -166,3 +166,77 @@ fn records_without_a_hash_are_not_resumed() {
         other => panic!("expected an error, got {other:?}"),
     }
 }
+
+/// A cheap deterministic executor: MTTF = seed + iteration; fails on one job.
+struct Synthetic {
+    fail_label: &'static str,
+    fail_seed: u64,
+}
+
+impl plato_experiments::JobExecutor for Synthetic {
+    fn run_job(
+        &self,
+        job: &plato_experiments::runner::Job<'_>,
+        _output: &Path,
+        sink: &mut plato_experiments::runner::RecordSink<'_>,
+    ) -> Result<(), ExperimentError> {
+        for i in 0..job.iterations {
+            if job.arm.label == self.fail_label && job.seed == self.fail_seed && i == 1 {
+                return Err(ExperimentError::Job {
+                    label: job.arm.label.clone(),
+                    seed: job.seed,
+                    message: "synthetic failure".into(),
+                });
+            }
+            sink(IterationRecord {
+                method: job.arm.label.clone(),
+                seed: job.seed,
+                iteration: i,
+                beta: 0.0,
+                training_crashes: i,
+                training_steps: 1,
+                learner_fraction: 0.0,
+                mean_task_cost: 0.0,
+                mttf_s: job.seed as f64 + i as f64,
+                mttf_std_s: 0.0,
+                eval_flight_times_s: vec![job.seed as f64 + i as f64],
+                eval_distances_m: vec![0.0],
+                eval_completed: 0,
+                dataset_size: i + 1,
+                mean_teacher_kl: 0.0,
+                mpc_failures: 0,
+                training_loss: 0.0,
+                wall_time_s: 0.0,
+            })?;
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_failing_job_is_reported_and_the_other_jobs_records_are_kept() {
+    let dir = scratch("failing");
+    let e = experiment(&dir);
+    let exec = Synthetic {
+        fail_label: "dagger(one_zero)",
+        fail_seed: 4,
+    };
+    let err = plato_experiments::run_with(&e, &options(true, false), &exec).expect_err("fails");
+    assert!(err.to_string().contains("synthetic failure"), "{err}");
+    assert!(err.to_string().contains("seed 4"), "{err}");
+    let stored = records::read_jsonl(&dir.join(JSONL_FILE)).expect("readable");
+    // 3 complete jobs of 2 iterations + the first iteration of the failed one.
+    assert_eq!(stored.records.len(), 7);
+    // Resuming with a working executor completes only what is missing.
+    let fixed = Synthetic {
+        fail_label: "none",
+        fail_seed: 0,
+    };
+    let report = plato_experiments::run_with(&e, &options(false, true), &fixed).expect("resumes");
+    assert_eq!(
+        (report.reused, report.computed, report.skipped_jobs),
+        (7, 1, 3)
+    );
+    assert_eq!(report.resume_mismatches, 0);
+    assert_eq!(report.records.len(), 8);
+}

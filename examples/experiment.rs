@@ -1,0 +1,55 @@
+//! Runs any experiment: an experiment file of your own or a preset.
+//!
+//! ```text
+//! cargo run --example experiment -- --config my_experiment.toml
+//! cargo run --example experiment -- --preset forest_laser --paper --resume
+//! ```
+//!
+//! Also `--out DIR`, `--seeds N`, `--serial`, `--help` (see
+//! `plato::experiments::cli::USAGE`). The schema of experiment files is in
+//! the `plato-experiments` crate documentation; the presets' files are in
+//! `crates/plato-experiments/presets/`.
+
+use std::process::ExitCode;
+
+use plato::experiments::cli::{CliArgs, USAGE, run_and_report};
+use plato::experiments::{Experiment, ExperimentError, load_preset};
+
+fn main() -> ExitCode {
+    let args = match CliArgs::from_env() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    if args.help {
+        println!("experiment: run an experiment file or a preset\n{USAGE}");
+        return ExitCode::SUCCESS;
+    }
+    let (experiment, what) = match (&args.config, &args.preset) {
+        (Some(path), None) => (Experiment::from_file(path), path.display().to_string()),
+        (None, Some(name)) => (
+            load_preset(name, args.scale()),
+            format!("preset, {} scale", args.scale().name()),
+        ),
+        _ => {
+            eprintln!("give exactly one of --config FILE or --preset NAME\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = experiment
+        .and_then(|e| args.apply(e))
+        .and_then(|e| run_and_report(&e, &what, &args));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e @ ExperimentError::Parse { .. }) | Err(e @ ExperimentError::Invalid { .. }) => {
+            eprintln!("error in the experiment: {e}");
+            ExitCode::from(2)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
