@@ -43,7 +43,14 @@ fn main() -> ExitCode {
         .and_then(|e| run_and_report(&e, &what, &args));
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e @ ExperimentError::Parse { .. }) | Err(e @ ExperimentError::Invalid { .. }) => {
+        Err(
+            e @ (ExperimentError::Parse { .. }
+            | ExperimentError::Invalid { .. }
+            | ExperimentError::Missing { .. }
+            | ExperimentError::UnknownKey { .. }
+            | ExperimentError::UnknownPreset { .. }
+            | ExperimentError::Trainer { .. }),
+        ) => {
             eprintln!("error in the experiment: {e}");
             ExitCode::from(2)
         }

@@ -85,6 +85,12 @@ fn forest_camera(args: &CliArgs) -> Result<(), ExperimentError> {
             }
         );
     }
+    if report.resume_mismatches > 0 {
+        eprintln!(
+            "warning: {} re-computed records differ from the stored ones (non-deterministic trainer?)",
+            report.resume_mismatches
+        );
+    }
     println!(
         "{} records ({} reused) in {:.1} s; results in {}/",
         report.records.len(),
