@@ -2,7 +2,7 @@
 //! action plus the configured control and observation noise) from a free
 //! start at the target height until it fails or reaches the cap, and the
 //! path is drawn from above over the obstacles with plato-world's
-//! [`svg::top_down`](plato_world::svg::top_down).
+//! [`plato_world::svg::top_down`].
 //!
 //! The flight uses the evaluation's failure rules (collision sphere against
 //! obstacles and ground, the flight envelope, non-finite state) but its own
