@@ -5,9 +5,9 @@
 //! arithmetic. All data are seeded.
 
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use nalgebra::{DMatrix, SMatrix, SVector};
 use plato_policy::{Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig, Trainer};
 use rand::{Rng, SeedableRng};
@@ -87,5 +87,64 @@ fn benches(c: &mut Criterion) {
     bench_net(c, "camera_110", 110);
 }
 
+/// Best-of-N wall times (the minimum over repeated runs), printed when the
+/// environment variable `POLICY_BEST_OF` is set. On a shared, loaded machine
+/// the minimum is a more faithful estimate of the one-core cost than
+/// criterion's mean or median, which include preemption by other processes.
+fn best_of_report() {
+    fn best(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
+        (0..reps)
+            .map(|_| {
+                let t = Instant::now();
+                for _ in 0..inner {
+                    f();
+                }
+                t.elapsed().as_secs_f64() / inner as f64
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+    for (name, obs_dim) in [("laser_40", 40), ("camera_110", 110)] {
+        let data = dataset(obs_dim, 10_000, 7);
+        let mut model = GaussianMlp::<NU>::new(obs_dim, MlpConfig::default()).expect("valid net");
+        let warm = TrainConfig {
+            epochs: 1,
+            ..TrainConfig::default()
+        };
+        model.fit(&data, &warm).expect("fit");
+        let obs: Vec<f64> = data.observation(17).expect("sample").to_vec();
+        let act = best(2000, 100, || {
+            black_box(model.act(black_box(&obs)).expect("act"));
+        });
+        let mut jac = DMatrix::<f64>::zeros(NU, obs_dim);
+        let jacobian = best(1000, 20, || {
+            black_box(model.mean_jacobian(black_box(&obs), &mut jac).expect("jac"));
+        });
+        println!("best-of {name}/act: {:.3} µs", act * 1e6);
+        println!("best-of {name}/mean_jacobian: {:.3} µs", jacobian * 1e6);
+        for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
+            let config = TrainConfig {
+                arithmetic,
+                ..TrainConfig::default()
+            };
+            let mut m = model.clone();
+            let mut trainer = Trainer::new(&mut m, &data, &config).expect("trainer");
+            let epoch = best(150, 1, || {
+                black_box(trainer.epoch(&mut m, &data).expect("epoch"));
+            });
+            println!(
+                "best-of {name}/epoch_10k_batch64_{label}: {:.3} ms",
+                epoch * 1e3
+            );
+        }
+    }
+}
+
 criterion_group!(policy, benches);
-criterion_main!(policy);
+
+fn main() {
+    policy();
+    Criterion::default().configure_from_args().final_summary();
+    if std::env::var_os("POLICY_BEST_OF").is_some() {
+        best_of_report();
+    }
+}

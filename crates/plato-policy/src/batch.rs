@@ -12,7 +12,7 @@
 //! precondition in nalgebra 0.35.)
 
 use std::fmt::Debug;
-use std::ops::{Add, AddAssign, Mul, Sub};
+use std::ops::{Add, AddAssign, Div, Mul, Sub};
 
 use nalgebra::{Dyn, MatrixView, MatrixViewMut};
 
@@ -32,6 +32,7 @@ pub(crate) trait Real:
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
+    + Div<Output = Self>
     + AddAssign
     + 'static
 {
@@ -39,6 +40,7 @@ pub(crate) trait Real:
     fn of(v: f64) -> Self;
     fn to_f64(self) -> f64;
     fn tanh(self) -> Self;
+    fn sqrt(self) -> Self;
     /// `C ← A·B (+ C if accumulate)`; all of m, n, k above `SMALL_DIM`.
     #[allow(clippy::too_many_arguments)]
     fn gemm_big(
@@ -71,6 +73,10 @@ macro_rules! impl_real {
             #[inline(always)]
             fn tanh(self) -> Self {
                 <$t>::tanh(self)
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$t>::sqrt(self)
             }
 
             #[inline]

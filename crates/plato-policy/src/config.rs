@@ -100,10 +100,10 @@ impl MlpConfig {
 
 /// Arithmetic of the minibatch forward/backward passes during training.
 ///
-/// Either way the master weights, the Adam moments and step, the loss and
-/// the output-layer gradient are `f64`, and [`GaussianMlp::loss`],
-/// [`GaussianMlp::loss_and_gradient`], [`Policy::act`] and
-/// [`GaussianMlp::mean_jacobian`] are always `f64`.
+/// Either way the master weights (the model's parameters) and the
+/// per-sample loss and output-layer residuals are `f64`, and
+/// [`GaussianMlp::loss`], [`GaussianMlp::loss_and_gradient`],
+/// [`Policy::act`] and [`GaussianMlp::mean_jacobian`] are always `f64`.
 ///
 /// [`GaussianMlp::loss`]: crate::GaussianMlp::loss
 /// [`GaussianMlp::loss_and_gradient`]: crate::GaussianMlp::loss_and_gradient
@@ -112,13 +112,15 @@ impl MlpConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Arithmetic {
-    /// Activations and backpropagated gradients in `f32`, as Caffe (the
-    /// paper's framework) trains: about 1.3× faster per epoch here. The
-    /// minibatch gradient then differs from the exact `f64` one by `f32`
+    /// Activations, backpropagated gradients and the Adam moments and step
+    /// in `f32`, as Caffe (the paper's framework) trains: about 1.4× faster
+    /// per epoch here (single-precision SIMD products, 4-wide square roots).
+    /// The minibatch gradient then differs from the exact `f64` one by `f32`
     /// rounding (relative ~1e-6), which does not matter to Adam. Default.
     #[default]
     F32,
-    /// Everything in `f64`.
+    /// Everything in `f64` (slower; for exact reproduction of the `f64`
+    /// gradient of [`GaussianMlp::loss_and_gradient`](crate::GaussianMlp::loss_and_gradient)).
     F64,
 }
 

@@ -77,9 +77,10 @@
 //! the step size and ε). A second [`GaussianMlp::fit`] warm-starts from the
 //! current weights with the frozen normalisation (the Adam moments restart
 //! at zero, as a fresh Caffe solver would), so its `initial_loss` equals the
-//! previous `final_loss` on the same data. The forward/backward passes run
-//! in `f32` by default ([`Arithmetic::F32`], as Caffe trains; master weights,
-//! moments, loss and the loss/gradient API stay `f64`) or entirely in `f64`
+//! previous `final_loss` on the same data. The forward/backward passes and
+//! the Adam moments run in `f32` by default ([`Arithmetic::F32`], as Caffe
+//! trains; the master weights, the per-sample loss and the public loss,
+//! gradient, action and Jacobian API stay `f64`) or entirely in `f64`
 //! ([`Arithmetic::F64`]).
 
 //! ## The covariance

@@ -42,8 +42,6 @@ pub struct Trainer<const NU: usize> {
     config: TrainConfig,
     work: Work,
     n_params: usize,
-    m: Vec<f64>,
-    v: Vec<f64>,
     step: i32,
     perm: Vec<usize>,
     rng: ChaCha8Rng,
@@ -77,8 +75,6 @@ impl<const NU: usize> Trainer<NU> {
                 config.batch_size.min(data.len()),
             ),
             n_params,
-            m: vec![0.0; n_params],
-            v: vec![0.0; n_params],
             step: 0,
             perm: (0..data.len()).collect(),
             rng: ChaCha8Rng::seed_from_u64(config.seed),
@@ -129,25 +125,23 @@ impl<const NU: usize> Trainer<NU> {
         }
         self.perm.shuffle(&mut self.rng);
         let total = match &mut self.work {
-            Work::F64(w) => run_epoch(
+            Work::F64(w, mo) => run_epoch(
                 model,
                 data,
                 &self.perm,
                 &self.config,
                 w,
-                &mut self.m,
-                &mut self.v,
+                mo,
                 &mut self.step,
                 self.epoch,
             )?,
-            Work::F32(w) => run_epoch(
+            Work::F32(w, mo) => run_epoch(
                 model,
                 data,
                 &self.perm,
                 &self.config,
                 w,
-                &mut self.m,
-                &mut self.v,
+                mo,
                 &mut self.step,
                 self.epoch,
             )?,
@@ -160,25 +154,42 @@ impl<const NU: usize> Trainer<NU> {
     }
 }
 
-/// Batch buffers and gradient in the configured arithmetic.
+/// Adam's first and second moments, in the pass arithmetic (model layout).
+#[derive(Debug, Clone)]
+struct Moments<T> {
+    m: Vec<T>,
+    v: Vec<T>,
+}
+
+impl<T: Real> Moments<T> {
+    fn new(sizes: &[usize]) -> Self {
+        let n = crate::mlp::layer_layout(sizes).1;
+        Self {
+            m: vec![T::ZERO; n],
+            v: vec![T::ZERO; n],
+        }
+    }
+}
+
+/// Batch buffers and Adam moments in the configured arithmetic.
 #[derive(Debug, Clone)]
 enum Work {
-    F64(BatchWork<f64>),
-    F32(BatchWork<f32>),
+    F64(BatchWork<f64>, Moments<f64>),
+    F32(BatchWork<f32>, Moments<f32>),
 }
 
 impl Work {
     fn new(arithmetic: Arithmetic, sizes: &[usize], cap: usize) -> Self {
         match arithmetic {
-            Arithmetic::F64 => Work::F64(BatchWork::new(sizes, cap)),
-            Arithmetic::F32 => Work::F32(BatchWork::new(sizes, cap)),
+            Arithmetic::F64 => Work::F64(BatchWork::new(sizes, cap), Moments::new(sizes)),
+            Arithmetic::F32 => Work::F32(BatchWork::new(sizes, cap), Moments::new(sizes)),
         }
     }
 
     fn cap(&self) -> usize {
         match self {
-            Work::F64(w) => w.cap,
-            Work::F32(w) => w.cap,
+            Work::F64(w, _) => w.cap,
+            Work::F32(w, _) => w.cap,
         }
     }
 }
@@ -199,30 +210,32 @@ fn all_finite<T: Real>(v: &[T]) -> bool {
     acc.iter().all(|a| *a == T::ZERO)
 }
 
-/// Adam update of one contiguous run of parameters; keeps the `T` copy of
-/// the weights in step with the f64 master weights.
+/// Adam update of one contiguous run of parameters, in the pass
+/// arithmetic `T`; the f64 master weights receive the step and the `T` copy
+/// of the weights is refreshed from them.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn adam_update<T: Real>(
     p: &mut [f64],
     g: &[T],
     w: &mut [T],
-    m: &mut [f64],
-    v: &mut [f64],
-    wd: f64,
-    (b1, b2, lr_t, eps_t): (f64, f64, f64, f64),
+    m: &mut [T],
+    v: &mut [T],
+    wd: T,
+    (b1, b2, lr_t, eps_t): (T, T, T, T),
 ) {
-    for ((((pi, gi), wi), mi), vi) in p
+    let (c1, c2) = (T::of(1.0) - b1, T::of(1.0) - b2);
+    for ((((pi, &gi), wi), mi), vi) in p
         .iter_mut()
         .zip(g)
         .zip(w.iter_mut())
         .zip(m.iter_mut())
         .zip(v.iter_mut())
     {
-        let gi = gi.to_f64() + wd * *pi;
-        *mi = b1 * *mi + (1.0 - b1) * gi;
-        *vi = b2 * *vi + (1.0 - b2) * gi * gi;
-        *pi -= lr_t * *mi / (vi.sqrt() + eps_t);
+        let gi = gi + wd * *wi;
+        *mi = b1 * *mi + c1 * gi;
+        *vi = b2 * *vi + c2 * gi * gi;
+        *pi -= (lr_t * *mi / (vi.sqrt() + eps_t)).to_f64();
         *wi = T::of(*pi);
     }
 }
@@ -235,8 +248,7 @@ fn run_epoch<const NU: usize, T: Real>(
     perm: &[usize],
     cfg: &TrainConfig,
     work: &mut BatchWork<T>,
-    m: &mut [f64],
-    v: &mut [f64],
+    moments: &mut Moments<T>,
     step: &mut i32,
     epoch: usize,
 ) -> Result<f64, PolicyError> {
@@ -261,17 +273,19 @@ fn run_epoch<const NU: usize, T: Real>(
         // Adam with the bias corrections folded into the step size and
         // epsilon (Kingma & Ba, end of section 2):
         // θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ)).
-        // Moments, master parameters and the step are f64 in both
-        // arithmetics; the `T` copy of the weights is refreshed here.
+        // The moments and the step are in the pass arithmetic `T` (f32 by
+        // default: 4-wide square roots and divisions); the master weights
+        // are f64 and the `T` copy of the weights is refreshed from them.
         let bc1 = 1.0 - cfg.beta1.powi(*step);
         let bc2 = (1.0 - cfg.beta2.powi(*step)).sqrt();
         let hyper = (
-            cfg.beta1,
-            cfg.beta2,
-            cfg.learning_rate * bc2 / bc1,
-            cfg.epsilon * bc2,
+            T::of(cfg.beta1),
+            T::of(cfg.beta2),
+            T::of(cfg.learning_rate * bc2 / bc1),
+            T::of(cfg.epsilon * bc2),
         );
-        let wd = cfg.weight_decay;
+        let (m, v) = (&mut moments.m, &mut moments.v);
+        let wd = T::of(cfg.weight_decay);
         let params = &mut model.params;
         for &(off, poff, fan_in, out, rows) in &lay[..n_layers] {
             let nw = fan_in * out;
@@ -310,7 +324,7 @@ fn run_epoch<const NU: usize, T: Real>(
                 &mut pw[pr],
                 &mut m[r.clone()],
                 &mut v[r],
-                0.0,
+                T::ZERO,
                 hyper,
             );
         }
