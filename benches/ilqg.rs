@@ -12,9 +12,12 @@
 //!   step in closed loop (the simulated vehicle flies the MPC's mean towards
 //!   the goal; every 40 steps, untimed, it is put back at the origin with a
 //!   cold re-plan), with the default budget of 2 iterations or with 1.
+//! * `mpc/warm_step_noisy`: the same with seeded noise of ±2 rad/s on the
+//!   executed motor speeds, so the measured state never equals the predicted
+//!   one (no re-use of the shifted plan's Jacobians).
 //!
-//! Deterministic (no random inputs; the closed loop is seeded by its initial
-//! state). Run with `cargo bench -p plato --bench ilqg`.
+//! Deterministic (fixed initial state, seeded ChaCha8 noise). Run with
+//! `cargo bench -p plato --bench ilqg`.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -24,6 +27,8 @@ use nalgebra::{SVector, Vector3};
 use plato::dynamics::quadrotor::{State, state_at_rest};
 use plato::dynamics::{Dynamics, Quadrotor, QuadrotorParams};
 use plato::ilqg::{Ilqg, IlqgConfig, Mpc, MpcConfig, QuadraticCost};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 const T: usize = 33;
 
@@ -110,17 +115,30 @@ fn bench_solver(c: &mut Criterion) {
     });
 }
 
-fn bench_mpc_with(c: &mut Criterion, name: &str, iterations_per_step: usize) {
+/// Closed-loop receding-horizon steps; with `noise > 0` every executed motor
+/// speed gets seeded uniform noise in `±noise` rad/s (as when PLATO executes
+/// samples of the teacher), so the state never equals the prediction and no
+/// Jacobian of the shifted plan can be re-used.
+fn bench_mpc_with(c: &mut Criterion, name: &str, iterations_per_step: usize, noise: f64) {
     let (quad, cost, x0) = setup();
     let cfg = MpcConfig {
         iterations_per_step,
         ..Default::default()
     };
     let mut mpc = Mpc::<13, 12, 4>::new(T, cfg).expect("mpc");
+    let mut rng = ChaCha8Rng::seed_from_u64(0x11c9);
+    let mut noisy = |u: &SVector<f64, 4>| {
+        if noise > 0.0 {
+            u + SVector::<f64, 4>::from_fn(|_, _| rng.random_range(-noise..noise))
+        } else {
+            *u
+        }
+    };
     let mut x = x0;
     let mut k = 0usize;
     let mut iterations = 0usize;
     let mut steps = 0usize;
+    let mut jacobians = 0usize;
     c.bench_function(name, |b| {
         b.iter_custom(|n| {
             let mut total = Duration::ZERO;
@@ -136,22 +154,26 @@ fn bench_mpc_with(c: &mut Criterion, name: &str, iterations_per_step: usize) {
                 let step = mpc.step(&quad, &cost, &(), 0.0, black_box(&x));
                 total += t.elapsed();
                 iterations += step.stats.iterations;
+                jacobians += step.stats.jacobian_evaluations;
                 steps += 1;
-                x = quad.step(&x, &step.mean);
+                x = quad.step(&x, &noisy(&step.mean));
             }
             total
         })
     });
     eprintln!(
-        "{name}: {:.2} iterations per warm step on average, {} failures",
+        "{name}: {:.2} iterations and {:.1} Jacobian evaluations per warm step on average, {} failures",
         iterations as f64 / steps.max(1) as f64,
+        jacobians as f64 / steps.max(1) as f64,
         mpc.failures()
     );
 }
 
 fn bench_mpc(c: &mut Criterion) {
-    bench_mpc_with(c, "mpc/warm_step", MpcConfig::default().iterations_per_step);
-    bench_mpc_with(c, "mpc/warm_step_1iter", 1);
+    let budget = MpcConfig::default().iterations_per_step;
+    bench_mpc_with(c, "mpc/warm_step", budget, 0.0);
+    bench_mpc_with(c, "mpc/warm_step_1iter", 1, 0.0);
+    bench_mpc_with(c, "mpc/warm_step_noisy", budget, 2.0);
 }
 
 criterion_group!(benches, bench_solver, bench_mpc);

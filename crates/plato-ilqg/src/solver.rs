@@ -262,6 +262,30 @@ pub struct Ilqg<const NX: usize, const NDX: usize, const NU: usize> {
     pub(crate) reg_override: Option<f64>,
 }
 
+/// `add + a b` by column axpys into a copy of `add` (one pass, no
+/// temporaries; vectorises well at these sizes).
+#[inline(always)]
+fn mul_add<const R: usize, const K: usize, const C: usize>(
+    add: &SMatrix<f64, R, C>,
+    a: &SMatrix<f64, R, K>,
+    b: &SMatrix<f64, K, C>,
+) -> SMatrix<f64, R, C> {
+    let mut out = *add;
+    for j in 0..C {
+        let mut col = [0.0f64; R];
+        col.copy_from_slice(out.column(j).as_slice());
+        for k in 0..K {
+            let s = b[(k, j)];
+            let ak = a.column(k);
+            for (c, v) in col.iter_mut().zip(ak.as_slice()) {
+                *c += v * s;
+            }
+        }
+        out.column_mut(j).as_mut_slice().copy_from_slice(&col);
+    }
+    out
+}
+
 enum Backward {
     Ok,
     Indefinite(usize),
@@ -929,9 +953,9 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             let qu = e.lu + fut * vx;
             let vf = vxx * fx;
             let vu = vxx * fu;
-            let qxx = e.lxx + fxt * vf;
-            let quu = e.luu + fut * vu;
-            let qux = e.lux + vu.transpose() * fx;
+            let qxx = mul_add(&e.lxx, &fxt, &vf);
+            let quu = mul_add(&e.luu, &fut, &vu);
+            let qux = mul_add(&e.lux, &vu.transpose(), fx);
             if !quu.iter().all(|v| v.is_finite()) {
                 return Backward::NonFinite(t);
             }
@@ -993,8 +1017,13 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             let gt = gain.transpose();
             let quu_k = quu * k;
             vx = qx + gt * (quu_k + qu) + qux.transpose() * k;
-            let z = gt * (quu * gain * 0.5 + qux);
-            vxx = qxx + z + z.transpose();
+            let z = gt * mul_add(&qux, &(quu * 0.5), &gain);
+            vxx = qxx;
+            for c in 0..NDX {
+                for r in 0..NDX {
+                    vxx[(r, c)] += z[(r, c)] + z[(c, r)];
+                }
+            }
             dv1 += k.dot(&qu);
             dv2 += k.dot(&quu_k);
             self.b_gains[t] = gain;

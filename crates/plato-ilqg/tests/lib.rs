@@ -3,6 +3,7 @@
 
 mod boxqp;
 mod config;
+mod controller;
 mod expansions;
 mod kl;
 mod lqr;
