@@ -130,7 +130,8 @@ pub struct IlqgConfig {
     /// Box QP used under control limits.
     pub box_qp: BoxQpConfig,
     /// Entropy weight `α >= 0` of the max-entropy objective: the controller
-    /// covariance is `(α + λ_t) Q̃uu⁻¹`.
+    /// covariance is `(α + λ_t) Q̃uu⁻¹` (so `α = 0` without a prior gives a
+    /// deterministic controller, `Σ_t = 0`). Default 1.
     pub temperature: f64,
     /// Optional wall-time budget per solve, seconds, `> 0`. Checked after
     /// each iteration (a solve may overrun by one iteration).

@@ -82,7 +82,12 @@
 //!   solves the box QP `min ½ δuᵀ Q̂uu δu + Quᵀ δu` s.t. `ū_t + δu` in the
 //!   control box by projected Newton ([`box_qp`]; Tassa, Mansard & Todorov
 //!   2014); the gain is `K_t = −Q̂uu,ff⁻¹ Q̂ux,f` on the free dimensions and
-//!   zero on the clamped ones. `V` is updated with the unregularised Q terms,
+//!   zero on the clamped ones. A free control that sits exactly on its bound
+//!   also gets no feedback (it keeps its step `k`): a feedback on it would be
+//!   clamped in the forward pass, and the model would credit corrections that
+//!   cannot happen (a first-order ascent that otherwise stalls the line
+//!   search). [`Solution::clamped`] lists the dimensions without feedback.
+//!   `V` is updated with the unregularised Q terms,
 //!   `Vx = Qx + Kᵀ Quu k + Kᵀ Qu + Quxᵀ k`, `Vxx = Qxx + Kᵀ Quu K + Kᵀ Qux +
 //!   Quxᵀ K`.
 //! * Regularisation ([`RegularisationKind`]): `Q̂uu = Quu + μ I` (control,
@@ -90,14 +95,25 @@
 //!   i.e. `V'xx + μ I`). A failed factorisation raises `μ` and retries.
 //! * Forward pass: `u_t = clamp(ū_t + a k_t + K_t (x_t ⊖ x̄_t))` for
 //!   `a = 1, ½, …` with the Armijo test `ΔJ >= c₁ (−a ΔV₁ − a²/2 ΔV₂)`,
-//!   `ΔV₁ = Σ kᵀ Qu`, `ΔV₂ = Σ kᵀ Quu k`. The forward pass calls
+//!   `ΔV₁ = Σ kᵀ Qu`, `ΔV₂ = Σ kᵀ Quu k` (`Quu` unregularised). The first
+//!   trial of an iteration calls
 //!   [`Dynamics::step_with_jacobians`](plato_dynamics::Dynamics::step_with_jacobians)
-//!   and [`Cost::stage_expansion`] once per knot, so an accepted trial already
-//!   holds the derivatives of the next backward pass. Non-finite trials are
-//!   rejected.
+//!   and [`Cost::stage_expansion`] once per knot, so an accepted full step
+//!   already holds the derivatives of the next backward pass; later
+//!   (backtracked) trials and every trial of the last budgeted iteration only
+//!   simulate (`step`, `stage_cost`), and an accepted one is differentiated
+//!   afterwards if needed. Non-finite trials are rejected. A warm start from
+//!   exactly the predicted state re-uses the shifted plan's Jacobians (the
+//!   dynamics are deterministic, so this is exact). [`SolveStats::rollouts`]
+//!   and [`SolveStats::jacobian_evaluations`] count the work.
 //! * Convergence: accepted improvement below `cost_tolerance_absolute +
 //!   cost_tolerance_relative · |J|`, predicted improvement below it, or the
 //!   normalised feed-forward below `gradient_tolerance`.
+//! * Failures: a non-finite initial rollout, non-finite derivatives, or a
+//!   backward pass that cannot be factored in the first iteration at the
+//!   largest regularisation are errors ([`IlqgError`]); later, the best plan
+//!   found is kept ([`Termination::RegularisationLimit`]). [`Mpc::step`]
+//!   never fails: it recovers (see [`Recovery`]).
 //! * Units are those of the dynamics (the quadrotor: metres, seconds, rad/s
 //!   for the motor speeds); costs are dimensionless.
 //!
