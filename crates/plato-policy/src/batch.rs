@@ -41,6 +41,7 @@ pub(crate) trait Real:
     fn to_f64(self) -> f64;
     fn tanh(self) -> Self;
     fn sqrt(self) -> Self;
+    fn abs(self) -> Self;
     /// `C ← A·B (+ C if accumulate)`; all of m, n, k above `SMALL_DIM`.
     #[allow(clippy::too_many_arguments)]
     fn gemm_big(
@@ -77,6 +78,10 @@ macro_rules! impl_real {
             #[inline(always)]
             fn sqrt(self) -> Self {
                 <$t>::sqrt(self)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                <$t>::abs(self)
             }
 
             #[inline]

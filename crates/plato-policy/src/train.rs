@@ -210,6 +210,9 @@ fn all_finite<T: Real>(v: &[T]) -> bool {
     acc.iter().all(|a| *a == T::ZERO)
 }
 
+/// Adam moments smaller than this are set to zero (see [`adam_update`]).
+const MOMENT_FLUSH: f64 = 1e-30;
+
 /// Adam update of one contiguous run of parameters, in the pass
 /// arithmetic `T`; the f64 master weights receive the step and the `T` copy
 /// of the weights is refreshed from them.
@@ -225,6 +228,12 @@ fn adam_update<T: Real>(
     (b1, b2, lr_t, eps_t): (T, T, T, T),
 ) {
     let (c1, c2) = (T::of(1.0) - b1, T::of(1.0) - b2);
+    // Moments below `TINY` are flushed to zero: the first moment of a
+    // parameter whose gradient has become zero (a dead ReLU unit) decays
+    // geometrically into subnormal numbers, on which x86 arithmetic is ~100×
+    // slower. At that size they cannot move a parameter (the step is at
+    // most α·1e-30/ε).
+    let tiny = T::of(MOMENT_FLUSH);
     for ((((pi, &gi), wi), mi), vi) in p
         .iter_mut()
         .zip(g)
@@ -233,8 +242,10 @@ fn adam_update<T: Real>(
         .zip(v.iter_mut())
     {
         let gi = gi + wd * *wi;
-        *mi = b1 * *mi + c1 * gi;
-        *vi = b2 * *vi + c2 * gi * gi;
+        let mn = b1 * *mi + c1 * gi;
+        let vn = b2 * *vi + c2 * gi * gi;
+        *mi = if mn.abs() < tiny { T::ZERO } else { mn };
+        *vi = if vn < tiny { T::ZERO } else { vn };
         *pi -= (lr_t * *mi / (vi.sqrt() + eps_t)).to_f64();
         *wi = T::of(*pi);
     }
