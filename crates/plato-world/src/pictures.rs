@@ -153,10 +153,17 @@ pub mod svg {
 /// Encodes a grayscale frame (row-major `rows x cols`, luminance in [0, 1])
 /// as a binary PGM (P5, maxval 255), each pixel enlarged to a
 /// `scale x scale` block. Missing values read 0, non-finite values 0,
-/// values are clamped to [0, 1]; `scale = 0` is treated as 1.
+/// values are clamped to [0, 1]; `scale = 0` is treated as 1. Images of
+/// more than 2^28 pixels are not encoded (an empty vector is returned).
 pub fn camera_frame_pgm(frame: &[f64], rows: usize, cols: usize, scale: usize) -> Vec<u8> {
     let scale = scale.max(1);
-    let (w, h) = (cols * scale, rows * scale);
+    let size = cols
+        .checked_mul(scale)
+        .zip(rows.checked_mul(scale))
+        .filter(|&(w, h)| w.checked_mul(h).is_some_and(|n| n <= 1 << 28));
+    let Some((w, h)) = size else {
+        return Vec::new();
+    };
     let mut out = format!("P5\n{w} {h}\n255\n").into_bytes();
     out.reserve(w * h);
     for r in 0..h {

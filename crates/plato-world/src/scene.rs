@@ -149,7 +149,8 @@ pub trait Scene {
     fn obstacles(&self) -> &[Obstacle];
 
     /// All obstacles whose x extent intersects `[x_min, x_max]`, regenerated
-    /// from the seed (independent of streaming), in a canonical order.
+    /// from the seed (independent of streaming), in a canonical order. Empty
+    /// for non-finite or reversed bounds and for spans of 1e6 m or more.
     fn obstacles_in(&self, x_min: f64, x_max: f64) -> Vec<Obstacle>;
 
     /// The x range (m) currently covered by the streamed window.
