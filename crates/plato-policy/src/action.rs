@@ -57,3 +57,23 @@ pub trait Policy<const NU: usize> {
     /// or infinite (or the output overflows).
     fn act(&self, observation: &[f64]) -> Result<GaussianAction<NU>, PolicyError>;
 }
+
+impl<const NU: usize, P: Policy<NU> + ?Sized> Policy<NU> for &P {
+    fn observation_dim(&self) -> usize {
+        (**self).observation_dim()
+    }
+
+    fn act(&self, observation: &[f64]) -> Result<GaussianAction<NU>, PolicyError> {
+        (**self).act(observation)
+    }
+}
+
+impl<const NU: usize, P: Policy<NU> + ?Sized> Policy<NU> for Box<P> {
+    fn observation_dim(&self) -> usize {
+        (**self).observation_dim()
+    }
+
+    fn act(&self, observation: &[f64]) -> Result<GaussianAction<NU>, PolicyError> {
+        (**self).act(observation)
+    }
+}

@@ -270,18 +270,24 @@ impl<const NU: usize> GaussianMlp<NU> {
         self.covariance
     }
 
-    /// Overrides the covariance (e.g. before the first fit).
+    /// Overrides the covariance (e.g. before the first fit), in raw units
+    /// squared. It is stored symmetrised, `(Σ + Σᵀ)/2`.
     ///
     /// # Errors
-    /// [`PolicyError::NotPositiveDefinite`] unless finite, symmetric and
-    /// positive definite.
+    /// [`PolicyError::NotPositiveDefinite`] unless finite, symmetric (to a
+    /// relative 1e-9) and positive definite; the model is unchanged on error.
     pub fn set_covariance(&mut self, covariance: SMatrix<f64, NU, NU>) -> Result<(), PolicyError> {
         let err = PolicyError::NotPositiveDefinite { what: "covariance" };
-        if covariance.iter().any(|v| !v.is_finite()) || covariance != covariance.transpose() {
+        if covariance.iter().any(|v| !v.is_finite()) {
             return Err(err);
         }
-        covariance.cholesky().ok_or(err)?;
-        self.covariance = covariance;
+        let scale = covariance.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if (covariance - covariance.transpose()).amax() > 1e-9 * scale {
+            return Err(err);
+        }
+        let sym = (covariance + covariance.transpose()) * 0.5;
+        sym.cholesky().ok_or(err)?;
+        self.covariance = sym;
         Ok(())
     }
 

@@ -152,3 +152,28 @@ fn corrupt_or_foreign_files_are_errors() {
     let dir = std::env::temp_dir();
     assert!(matches!(m.save(&dir), Err(PolicyError::Io { .. })));
 }
+
+/// Configurations are serde types: JSON round trip, and missing fields take
+/// their defaults.
+#[test]
+fn configs_round_trip_through_json() {
+    let cfg = TrainConfig {
+        learning_rate: 3e-4,
+        batch_size: 128,
+        arithmetic: plato_policy::Arithmetic::F64,
+        ..TrainConfig::default()
+    };
+    let back: TrainConfig = serde_json::from_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
+    assert_eq!(back, cfg);
+    let partial: TrainConfig = serde_json::from_str(r#"{"epochs": 7}"#).unwrap();
+    assert_eq!(
+        partial,
+        TrainConfig {
+            epochs: 7,
+            ..TrainConfig::default()
+        }
+    );
+    let mlp: MlpConfig = serde_json::from_str(r#"{"activation": "tanh"}"#).unwrap();
+    assert_eq!(mlp.hidden, vec![40, 40]);
+    assert_eq!(mlp.activation, plato_policy::Activation::Tanh);
+}

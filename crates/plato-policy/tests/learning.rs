@@ -413,3 +413,44 @@ fn f32_and_f64_first_steps_agree() {
         d64.len()
     );
 }
+
+/// An observation dimension that is constant in the data gets scale 1 (it
+/// is centred, not divided by ~0), and a control whose target never changes
+/// gets output scale 1; training and off-data queries stay finite.
+#[test]
+fn constant_input_and_output_dimensions_are_handled() {
+    let target = Target::new(23);
+    let mut data = Dataset::<4>::new(D + 1).unwrap();
+    for s in sample_dataset(&target, 500, 24).iter() {
+        let mut o = s.observation.to_vec();
+        o.push(0.25); // constant input
+        let mut mu = s.mean;
+        mu[3] = 441.7; // constant control
+        data.push(&o, mu, s.precision).unwrap();
+    }
+    let mut policy = GaussianMlp::<4>::new(D + 1, MlpConfig::default()).unwrap();
+    let report = policy.fit(&data, &train_config(10)).unwrap();
+    assert!(report.final_loss < report.initial_loss);
+    assert_eq!(policy.input_std()[D], 1.0);
+    assert_eq!(policy.input_mean()[D], 0.25);
+    assert_eq!(policy.output_std()[3], 1.0);
+    let mut o = data.observation(0).unwrap().to_vec();
+    o[D] = 5.0;
+    let a = policy.act(&o).unwrap();
+    assert!(a.mean.iter().all(|v| v.is_finite()));
+}
+
+/// `&P` and `Box<dyn Policy>` are policies too.
+#[test]
+fn references_and_boxes_are_policies() {
+    let policy = GaussianMlp::<4>::new(D, MlpConfig::default()).unwrap();
+    let o = [0.1; D];
+    let direct = policy.act(&o).unwrap();
+    let boxed: Box<dyn Policy<4>> = Box::new(policy.clone());
+    assert_eq!(boxed.observation_dim(), D);
+    assert_eq!(boxed.act(&o).unwrap(), direct);
+    fn via<P: Policy<4>>(p: P, o: &[f64]) -> plato_policy::GaussianAction<4> {
+        p.act(o).unwrap()
+    }
+    assert_eq!(via(&policy, &o), direct);
+}
