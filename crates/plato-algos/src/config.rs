@@ -149,6 +149,30 @@ impl NoiseConfig {
     }
 }
 
+/// How the adaptive teacher `π_λ` (PLATO's executed controller, the coach
+/// of DAgger with coaching) is obtained at each step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdaptiveSolve {
+    /// A second receding-horizon MPC (its own warm start) with the learner
+    /// `N(μ_θ(o_t), Σ_θ)` as an [`ActionPrior`](plato_ilqg::ActionPrior) on
+    /// the first control, weighted `λ`; PLATO's label `π*` is then solved
+    /// from that MPC's plan (see [`TeacherConfig::label_from_teacher_plan`]).
+    /// Two solves per step. The default.
+    #[default]
+    Mpc,
+    /// Closed form from the expert's solve: the KL term acts on the first
+    /// control only, so `π_λ` and `π*` share the cost-to-go from knot 1
+    /// on, and in iLQG's local quadratic model
+    /// `π_λ(u_0) ∝ exp(−Q*(u_0)/(α+λ)) · π_θ(u_0)^{λ/(α+λ)}` with
+    /// `Q*(u) ≈ ½ (u − μ*)ᵀ Quu (u − μ*)`, `Quu = α Σ*⁻¹`:
+    /// `Σ_λ = (α+λ) (Quu + λ Σ_θ⁻¹)⁻¹`, and `μ_λ` minimises
+    /// `½ (u − μ*)ᵀ Quu (u − μ*) + λ/2 (u − μ_θ)ᵀ Σ_θ⁻¹ (u − μ_θ)` over the
+    /// motor box (plato-ilqg's box QP). One MPC solve per step; requires
+    /// `α > 0` (falls back to [`Mpc`](AdaptiveSolve::Mpc) otherwise).
+    FirstKnot,
+}
+
 /// The MPC teacher: receding-horizon max-entropy iLQG (plato-ilqg's [`Mpc`](plato_ilqg::Mpc)).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -158,7 +182,10 @@ pub struct TeacherConfig {
     pub horizon: usize,
     /// Receding-horizon settings of every MPC (`π*`, `π_λ`). Defaults: 1
     /// iteration per warm-started step, 30 after a (re)start, temperature
-    /// `α = 1` (controller covariance `(α + λ) Q̃uu⁻¹`).
+    /// `α = 5` (controller covariance `(α + λ) Q̃uu⁻¹`; the executed
+    /// samples of this Gaussian are the teacher's exploration, and `α`
+    /// also sets the scale of the labels' precisions, hence of the learner's
+    /// covariance and of the KL weight: `λ` acts relative to `α`).
     pub mpc: plato_ilqg::MpcConfig,
     /// If true (default), PLATO's label solve `π*` starts from the adaptive
     /// teacher's plan of the same step (its KL term only bends the first
@@ -170,6 +197,8 @@ pub struct TeacherConfig {
     /// Iterations of the label solve when `label_from_teacher_plan`, in
     /// `1..=1000`. Default 1.
     pub label_iterations: usize,
+    /// How `π_λ` is computed. Default [`AdaptiveSolve::Mpc`].
+    pub adaptive: AdaptiveSolve,
 }
 
 impl Default for TeacherConfig {
@@ -178,7 +207,7 @@ impl Default for TeacherConfig {
             horizon: 12,
             mpc: plato_ilqg::MpcConfig {
                 solver: IlqgConfig {
-                    temperature: 1.0,
+                    temperature: 5.0,
                     ..IlqgConfig::default()
                 },
                 iterations_per_step: 1,
@@ -187,6 +216,7 @@ impl Default for TeacherConfig {
             },
             label_from_teacher_plan: true,
             label_iterations: 1,
+            adaptive: AdaptiveSolve::Mpc,
         }
     }
 }
@@ -204,9 +234,9 @@ impl TeacherConfig {
             1,
             1000,
         )?;
-        self.mpc
-            .validate()
-            .map_err(|e| AlgoError::config("TeacherConfig::mpc", e, "a valid plato_ilqg::MpcConfig"))
+        self.mpc.validate().map_err(|e| {
+            AlgoError::config("TeacherConfig::mpc", e, "a valid plato_ilqg::MpcConfig")
+        })
     }
 }
 
@@ -481,7 +511,7 @@ impl Default for TrainerConfig {
             sample_actions: true,
             policy: MlpConfig::default(),
             training: TrainConfig {
-                epochs: 30,
+                epochs: 100,
                 ..TrainConfig::default()
             },
             evaluation: EvalConfig::default(),
@@ -510,14 +540,15 @@ impl TrainerConfig {
         }
     }
 
-    /// A small, fast setting for tests and doc examples: 4 iterations of
-    /// 15 s, 6 evaluation flights capped at 15 s.
+    /// A small, fast setting for tests: 4 iterations of 30 s, 8 evaluation
+    /// flights capped at 15 s (a few seconds of computation per method and
+    /// seed).
     pub fn quick() -> Self {
         Self {
             iterations: 4,
-            flight_time_s: 15.0,
+            flight_time_s: 30.0,
             evaluation: EvalConfig {
-                flights: 6,
+                flights: 8,
                 max_flight_time_s: 15.0,
                 ..EvalConfig::default()
             },

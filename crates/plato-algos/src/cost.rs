@@ -400,9 +400,13 @@ impl<'a> TaskCost<'a> {
         lxx: &mut nalgebra::SMatrix<f64, 12, 12>,
     ) -> f64 {
         let c = &self.config;
-        let s = self.parts(x);
         lx.fill(0.0);
         lxx.fill(0.0);
+        if x.iter().any(|v| !v.is_finite()) {
+            // No usable expansion; the solver rejects the (infinite) cost.
+            return f64::MAX;
+        }
+        let s = self.parts(x);
         // Velocity.
         let dv = s.v - self.target_velocity;
         let tv = index::TANGENT_VELOCITY;
@@ -452,10 +456,6 @@ impl<'a> TaskCost<'a> {
         if scale != 1.0 {
             *lx *= scale;
             *lxx *= scale;
-        }
-        if !(lx.iter().all(|v| v.is_finite()) && lxx.iter().all(|v| v.is_finite())) {
-            lx.fill(0.0);
-            lxx.fill(0.0);
         }
         finite_or_max(scale * value)
     }

@@ -29,7 +29,9 @@ pub enum AlgoError {
         message: String,
     },
     /// The world could not provide a collision-free start or reset position.
-    #[error("no free position found near x = {x_m} m (height {height_m} m, clearance {clearance_m} m)")]
+    #[error(
+        "no free position found near x = {x_m} m (height {height_m} m, clearance {clearance_m} m)"
+    )]
     NoFreePosition {
         /// Along-track coordinate that was searched, in metres.
         x_m: f64,
@@ -78,10 +80,19 @@ pub(crate) fn check_f64(
 }
 
 /// Checks that an integer field lies in `lo..=hi`.
-pub(crate) fn check_usize(field: &str, value: usize, lo: usize, hi: usize) -> Result<(), AlgoError> {
+pub(crate) fn check_usize(
+    field: &str,
+    value: usize,
+    lo: usize,
+    hi: usize,
+) -> Result<(), AlgoError> {
     if (lo..=hi).contains(&value) {
         Ok(())
     } else {
-        Err(AlgoError::config(field, value, format!("an integer in {lo}..={hi}")))
+        Err(AlgoError::config(
+            field,
+            value,
+            format!("an integer in {lo}..={hi}"),
+        ))
     }
 }

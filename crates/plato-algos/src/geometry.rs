@@ -56,7 +56,11 @@ pub(crate) fn rotation_error(
     }
     let n = v.norm();
     let theta = 2.0 * n.atan2(w);
-    let e = if n > 1e-9 { v * (theta / n) } else { v * (2.0 / w) };
+    let e = if n > 1e-9 {
+        v * (theta / n)
+    } else {
+        v * (2.0 / w)
+    };
     let coef = if theta < 1e-4 {
         1.0 / 12.0 + theta * theta / 720.0
     } else {
@@ -92,7 +96,12 @@ mod tests {
     #[test]
     fn rotation_error_jacobian_matches_finite_differences() {
         let qt = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
-        for (r, p, y) in [(0.0, 0.0, 0.0), (0.4, 0.2, -1.0), (2.5, -0.3, 0.9), (0.0, 0.0, 3.0)] {
+        for (r, p, y) in [
+            (0.0, 0.0, 0.0),
+            (0.4, 0.2, -1.0),
+            (2.5, -0.3, 0.9),
+            (0.0, 0.0, 3.0),
+        ] {
             let q = UnitQuaternion::from_euler_angles(r, p, y);
             let (e, j) = rotation_error(&q, &qt);
             assert!(e.norm() <= std::f64::consts::PI + 1e-12);
@@ -103,7 +112,11 @@ mod tests {
                 let ep = rotation_error(&(q * UnitQuaternion::from_scaled_axis(d)), &qt).0;
                 let em = rotation_error(&(q * UnitQuaternion::from_scaled_axis(-d)), &qt).0;
                 let col = (ep - em) / (2.0 * h);
-                assert!((col - j.column(k)).norm() < 1e-6, "col {k}: {col} vs {}", j.column(k));
+                assert!(
+                    (col - j.column(k)).norm() < 1e-6,
+                    "col {k}: {col} vs {}",
+                    j.column(k)
+                );
             }
         }
     }

@@ -19,8 +19,8 @@ mod seeds;
 pub mod trainer;
 
 pub use config::{
-    CommandConfig, EvalConfig, FlightEnvelope, LocalMapConfig, NoiseConfig, ObservationKind,
-    ResetConfig, TeacherConfig, TrainerConfig,
+    AdaptiveSolve, CommandConfig, EvalConfig, FlightEnvelope, LocalMapConfig, NoiseConfig,
+    ObservationKind, ResetConfig, TeacherConfig, TrainerConfig,
 };
 pub use cost::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 pub use error::AlgoError;

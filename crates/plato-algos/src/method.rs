@@ -122,15 +122,17 @@ impl Method {
 
     /// Mixing weight `β_i` of iteration `iteration` of `iterations`: the
     /// per-step probability of executing the expert in the DAgger variants.
-    /// 1 for [`Supervised`](Method::Supervised); 0 for
-    /// [`Plato`](Method::Plato) and [`MpcGps`](Method::MpcGps), which never
-    /// execute the expert directly (they execute `π_λ`).
+    /// 1 for [`Supervised`](Method::Supervised) and for
+    /// [`Plato`](Method::Plato) with `λ = 0` (which is supervised learning);
+    /// 0 for [`Plato`](Method::Plato) with `λ > 0` and
+    /// [`MpcGps`](Method::MpcGps), which execute `π_λ` instead.
     pub fn beta(&self, iteration: usize, iterations: usize) -> f64 {
-        match self {
+        match *self {
             Method::Supervised => 1.0,
             Method::Dagger { schedule } | Method::DaggerCoaching { schedule, .. } => {
                 schedule.beta(iteration, iterations)
             }
+            Method::Plato { lambda: 0.0 } => 1.0,
             Method::Plato { .. } | Method::MpcGps { .. } => 0.0,
         }
     }
@@ -156,7 +158,12 @@ impl Method {
     /// [`AlgoError::InvalidConfig`] naming the field (`"Method::Plato::lambda"`, …).
     pub fn validate(&self) -> Result<(), AlgoError> {
         let lam = |field: &str, l: f64| {
-            check_f64(field, l, |v| (0.0..=MAX_LAMBDA).contains(&v), "a value in [0, 1e9]")
+            check_f64(
+                field,
+                l,
+                |v| (0.0..=MAX_LAMBDA).contains(&v),
+                "a value in [0, 1e9]",
+            )
         };
         match *self {
             Method::Supervised => Ok(()),
@@ -205,7 +212,10 @@ mod tests {
     #[test]
     fn roles_follow_table_one() {
         assert_eq!(Method::Supervised.label_source(), ActionSource::Expert);
-        assert_eq!(Method::Plato { lambda: 2.0 }.label_source(), ActionSource::Expert);
+        assert_eq!(
+            Method::Plato { lambda: 2.0 }.label_source(),
+            ActionSource::Expert
+        );
         let c = Method::DaggerCoaching {
             schedule: BetaSchedule::OneZero,
             lambda: 1.0,
@@ -214,6 +224,7 @@ mod tests {
         assert_eq!(c.beta(0, 5), 1.0);
         assert_eq!(c.beta(1, 5), 0.0);
         assert_eq!(Method::Plato { lambda: 2.0 }.beta(0, 5), 0.0);
+        assert_eq!(Method::Plato { lambda: 0.0 }.beta(0, 5), 1.0);
         assert_eq!(Method::Supervised.beta(3, 5), 1.0);
     }
 

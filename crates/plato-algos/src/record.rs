@@ -26,7 +26,10 @@ impl EvalReport {
     pub fn from_flights(flight_times_s: Vec<f64>, distances_m: Vec<f64>, cap_s: f64) -> Self {
         let (mttf_s, mttf_std_s) = mean_std(&flight_times_s);
         let (mean_distance_m, _) = mean_std(&distances_m);
-        let completed = flight_times_s.iter().filter(|&&t| t >= cap_s - 1e-9).count();
+        let completed = flight_times_s
+            .iter()
+            .filter(|&&t| t >= cap_s - 1e-9)
+            .count();
         EvalReport {
             flight_times_s,
             distances_m,

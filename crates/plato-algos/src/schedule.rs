@@ -94,11 +94,15 @@ mod tests {
 
     #[test]
     fn linear_schedules_match_the_table() {
-        let full: Vec<f64> = (0..8).map(|i| BetaSchedule::LinearFull.beta(i, 8)).collect();
+        let full: Vec<f64> = (0..8)
+            .map(|i| BetaSchedule::LinearFull.beta(i, 8))
+            .collect();
         assert_eq!(full[0], 1.0);
         assert!((full[1] - 6.0 / 7.0).abs() < 1e-15);
         assert_eq!(full[7], 0.0);
-        let half: Vec<f64> = (0..8).map(|i| BetaSchedule::LinearHalf.beta(i, 8)).collect();
+        let half: Vec<f64> = (0..8)
+            .map(|i| BetaSchedule::LinearHalf.beta(i, 8))
+            .collect();
         assert_eq!(half, vec![1.0, 0.75, 0.5, 0.25, 0.0, 0.0, 0.0, 0.0]);
         let quarter: Vec<f64> = (0..8)
             .map(|i| BetaSchedule::LinearQuarter.beta(i, 8))
@@ -139,7 +143,9 @@ mod tests {
     #[test]
     fn constant_is_validated() {
         assert!(BetaSchedule::Constant { beta: 0.3 }.validate("m").is_ok());
-        let err = BetaSchedule::Constant { beta: 1.5 }.validate("m").unwrap_err();
+        let err = BetaSchedule::Constant { beta: 1.5 }
+            .validate("m")
+            .unwrap_err();
         assert!(err.to_string().contains("m::Constant::beta"));
     }
 }

@@ -58,6 +58,9 @@ mod tests {
                 }
             }
         }
-        assert_eq!(derive(3, Stream::Mixture, 1, 2), derive(3, Stream::Mixture, 1, 2));
+        assert_eq!(
+            derive(3, Stream::Mixture, 1, 2),
+            derive(3, Stream::Mixture, 1, 2)
+        );
     }
 }

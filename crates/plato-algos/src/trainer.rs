@@ -7,8 +7,8 @@ use nalgebra::{Cholesky, SMatrix, SVector, UnitQuaternion, Vector2, Vector3};
 use plato_dynamics::quadrotor::{self, State};
 use plato_dynamics::{Dynamics, Quadrotor};
 use plato_ilqg::{
-    ActionPrior, Ilqg, IlqgConfig, KlPrior, LinearGaussianPrior, Mpc, MpcStep, PriorTerm,
-    Recovery, gaussian_kl,
+    ActionPrior, Ilqg, IlqgConfig, KlPrior, LinearGaussianPrior, Mpc, MpcStep, PriorTerm, Recovery,
+    box_qp, gaussian_kl,
 };
 use plato_policy::{Dataset, GaussianMlp, Policy, TrainConfig};
 use plato_world::{Scene, SensorConfig, WorldConfig};
@@ -17,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
-use crate::config::{CommandConfig, ObservationKind, TrainerConfig};
+use crate::config::{AdaptiveSolve, CommandConfig, ObservationKind, TrainerConfig};
 use crate::cost::TaskCost;
 use crate::error::AlgoError;
 use crate::method::{ActionSource, Method};
@@ -121,7 +121,11 @@ fn sample(g: &Gauss, z: &Control) -> Control {
     match Cholesky::new(g.covariance) {
         Some(c) => {
             let s = g.mean + c.l() * z;
-            if s.iter().all(|v| v.is_finite()) { s } else { g.mean }
+            if s.iter().all(|v| v.is_finite()) {
+                s
+            } else {
+                g.mean
+            }
         }
         None => g.mean,
     }
@@ -305,6 +309,17 @@ pub struct Trainer {
     conditions: Vec<Condition>,
     hover: Control,
     last_loss: f64,
+    /// Bookkeeping of the iteration in progress.
+    current: Option<InProgress>,
+}
+
+/// The iteration in progress (steps taken so far through [`Trainer::step`]).
+#[derive(Debug, Clone, Copy)]
+struct InProgress {
+    started: Instant,
+    steps: usize,
+    failures_before: usize,
+    tally: Tally,
 }
 
 impl std::fmt::Debug for Trainer {
@@ -384,6 +399,7 @@ impl Trainer {
             conditions,
             hover,
             last_loss: 0.0,
+            current: None,
             config,
             method,
             seed,
@@ -469,10 +485,61 @@ impl Trainer {
         Ok(out)
     }
 
-    /// Runs one iteration: the training flight (or MPC-GPS episodes), the
-    /// fit of the learner on the aggregated dataset, and the evaluation of
-    /// the new learner. Iterations past `config.iterations` keep the last
-    /// `β`.
+    /// Control steps of one iteration (`flight_time_s / dt`, rounded).
+    pub fn steps_per_iteration(&self) -> usize {
+        self.steps_per(self.config.flight_time_s)
+    }
+
+    fn begin_iteration(&mut self) -> InProgress {
+        match self.current {
+            Some(c) => c,
+            None => {
+                let c = InProgress {
+                    started: Instant::now(),
+                    steps: 0,
+                    failures_before: self.expert.failures()
+                        + self.teacher.failures()
+                        + self.label_failures,
+                    tally: Tally::default(),
+                };
+                self.current = Some(c);
+                c
+            }
+        }
+    }
+
+    /// One control step of the reset-free training flight, counted in the
+    /// current iteration (which [`run_iteration`](Self::run_iteration)
+    /// then completes: it flies the remaining steps, fits and evaluates).
+    /// Returns whether the step ended in a crash (the vehicle has then been
+    /// reset). Steps beyond [`steps_per_iteration`](Self::steps_per_iteration)
+    /// simply extend the current iteration.
+    ///
+    /// # Errors
+    /// [`AlgoError::InvalidConfig`] for [`Method::MpcGps`] (episodic: use
+    /// [`run_iteration`](Self::run_iteration)); [`AlgoError::NoFreePosition`]
+    /// if no reset position exists.
+    pub fn step(&mut self, observer: &mut dyn StepObserver) -> Result<bool, AlgoError> {
+        if self.method.is_episodic() {
+            return Err(AlgoError::config(
+                "Method",
+                self.method.name(),
+                "a reset-free method (MPC-GPS trains in episodes: use run_iteration)",
+            ));
+        }
+        let mut c = self.begin_iteration();
+        let i = self.iteration;
+        let beta = self.method.beta(i, self.config.iterations);
+        let crashed = self.training_step(i, c.steps, beta, None, observer, &mut c.tally)?;
+        c.steps += 1;
+        self.current = Some(c);
+        Ok(crashed)
+    }
+
+    /// Runs one iteration: the (rest of the) training flight or the MPC-GPS
+    /// episodes, the fit of the learner on the aggregated dataset, and the
+    /// evaluation of the new learner. Iterations past `config.iterations`
+    /// keep the last `β`.
     ///
     /// # Errors
     /// [`AlgoError::NoFreePosition`] if no reset position exists;
@@ -481,21 +548,22 @@ impl Trainer {
         &mut self,
         observer: &mut dyn StepObserver,
     ) -> Result<IterationRecord, AlgoError> {
-        let started = Instant::now();
         let i = self.iteration;
         let beta = self.method.beta(i, self.config.iterations);
-        let failures_before = self.expert.failures() + self.teacher.failures() + self.label_failures;
-        let mut tally = Tally::default();
+        let mut c = self.begin_iteration();
         if self.method.is_episodic() {
-            self.run_episodes(i, observer, &mut tally)?;
+            self.run_episodes(i, observer, &mut c.tally)?;
         } else {
-            let steps = self.steps_per(self.config.flight_time_s);
-            for step in 0..steps {
-                self.training_step(i, step, beta, None, observer, &mut tally)?;
+            let steps = self.steps_per_iteration();
+            while c.steps < steps {
+                self.training_step(i, c.steps, beta, None, observer, &mut c.tally)?;
+                c.steps += 1;
             }
         }
-        tally.failures =
-            self.expert.failures() + self.teacher.failures() + self.label_failures - failures_before;
+        self.current = None;
+        let mut tally = c.tally;
+        tally.failures = self.expert.failures() + self.teacher.failures() + self.label_failures
+            - c.failures_before;
         let loss = self.fit(i)?;
         let eval = evaluate_policy(&self.policy, &self.config, self.seed, i)?;
         self.iteration += 1;
@@ -522,7 +590,7 @@ impl Trainer {
             },
             mpc_failures: tally.failures,
             training_loss: loss,
-            wall_time_s: started.elapsed().as_secs_f64(),
+            wall_time_s: c.started.elapsed().as_secs_f64(),
         })
     }
 
@@ -567,12 +635,8 @@ impl Trainer {
         for c in 0..conditions {
             let scene = build_world(&self.config.world, self.conditions[c].world_seed)?;
             // The same command sequence in every episode of a condition.
-            self.rng_cmd = ChaCha8Rng::seed_from_u64(derive(
-                self.seed,
-                Stream::Command,
-                c as u64 + 1,
-                0,
-            ));
+            self.rng_cmd =
+                ChaCha8Rng::seed_from_u64(derive(self.seed, Stream::Command, c as u64 + 1, 0));
             let flight = self.new_flight(scene)?;
             self.flight = Some(flight);
             let prior = if lambda > 0.0 && self.fits > 0 {
@@ -702,6 +766,8 @@ impl Trainer {
 
         let fitted = *fits > 0;
         let lambda = method.lambda();
+        let alpha = config.teacher.mpc.solver.temperature;
+        let first_knot = config.teacher.adaptive == AdaptiveSolve::FirstKnot && alpha > 0.0;
         let (uses_prior, mixes) = match method {
             Method::Supervised => (false, false),
             Method::Dagger { .. } => (false, true),
@@ -728,20 +794,48 @@ impl Trainer {
         let mut kl = None;
         match method {
             Method::Supervised | Method::Dagger { .. } => {
-                let e = expert.step(quad, &cost, &(), 0.0, &x);
+                let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
                 label_ok = e.recovery != Some(Recovery::Nominal);
                 expert_g = Some((&e).into());
             }
             Method::DaggerCoaching { .. } => {
-                let e = expert.step(quad, &cost, &(), 0.0, &x);
-                expert_g = Some((&e).into());
+                let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
+                let eg: Gauss = (&e).into();
+                expert_g = Some(eg);
+                label_ok = e.recovery != Some(Recovery::Nominal);
                 if let (true, Some(l)) = (uses_prior, learner) {
-                    let a = adaptive_step(teacher, quad, &cost, &l, lambda, &x);
-                    label_ok = a.recovery != Some(Recovery::Nominal);
+                    let closed = (first_knot && e.recovery.is_none())
+                        .then(|| adaptive_first_knot(&eg, &l, alpha, lambda, quad))
+                        .flatten();
+                    let a = match closed {
+                        Some(a) => a,
+                        None => {
+                            let a = adaptive_step(teacher, quad, &cost, &l, lambda, &x);
+                            label_ok = a.recovery != Some(Recovery::Nominal);
+                            (&a).into()
+                        }
+                    };
                     kl = Some(gaussian_kl(&a.mean, &a.covariance, &l.mean, &l.covariance));
-                    adaptive_g = Some((&a).into());
-                } else {
-                    label_ok = e.recovery != Some(Recovery::Nominal);
+                    adaptive_g = Some(a);
+                }
+            }
+            Method::Plato { .. } if first_knot && uses_prior => {
+                let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
+                let eg: Gauss = (&e).into();
+                label_ok = e.recovery != Some(Recovery::Nominal);
+                expert_g = Some(eg);
+                if let Some(l) = learner {
+                    let closed = if e.recovery.is_none() {
+                        adaptive_first_knot(&eg, &l, alpha, lambda, quad)
+                    } else {
+                        None
+                    };
+                    // A failed expert solve gives no usable Q-function: the
+                    // recovered expert action is executed instead.
+                    if let Some(a) = closed {
+                        kl = Some(gaussian_kl(&a.mean, &a.covariance, &l.mean, &l.covariance));
+                        adaptive_g = Some(a);
+                    }
                 }
             }
             Method::Plato { .. } => {
@@ -776,13 +870,13 @@ impl Trainer {
                                 // Its warm start is stale: solve cold.
                                 expert.reset();
                             }
-                            let e = expert.step(quad, &cost, &(), 0.0, &x);
+                            let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
                             label_ok = e.recovery != Some(Recovery::Nominal);
                             (&e).into()
                         }
                     });
                 } else {
-                    let e = expert.step(quad, &cost, &(), 0.0, &x);
+                    let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
                     label_ok = e.recovery != Some(Recovery::Nominal);
                     expert_g = Some((&e).into());
                 }
@@ -790,7 +884,7 @@ impl Trainer {
             Method::MpcGps { .. } => {
                 if let Some((prior, t, lam)) = gps {
                     let view = Offset { prior, offset: t };
-                    let a = teacher.step(quad, &cost, &view, lam, &x);
+                    let a = fresh(teacher).step(quad, &cost, &view, lam, &x);
                     label_ok = a.recovery != Some(Recovery::Nominal);
                     if let Some(term) = view.term(0) {
                         let pm = term.mean_at(quad, &x);
@@ -798,7 +892,7 @@ impl Trainer {
                     }
                     adaptive_g = Some((&a).into());
                 } else {
-                    let e = teacher.step(quad, &cost, &(), 0.0, &x);
+                    let e = fresh(teacher).step(quad, &cost, &(), 0.0, &x);
                     label_ok = e.recovery != Some(Recovery::Nominal);
                     expert_g = Some((&e).into());
                 }
@@ -917,6 +1011,21 @@ impl Trainer {
     }
 }
 
+/// The MPC with its cached plan Jacobians dropped before a step.
+///
+/// Workaround: plato-ilqg's warm start re-uses the plan's Jacobians and
+/// predicted next state at knot 0 without checking that the measured state
+/// equals the predicted one (`same_state = t == 0 || …` in
+/// `Ilqg::forward`), so with any disturbance the initial rollout starts from
+/// the stale prediction (measured here: 1–17 crashes per simulated minute
+/// instead of 0). Forgetting the cache restores the exact behaviour at the
+/// price of the re-use.
+#[inline]
+fn fresh(mpc: &mut QuadMpc) -> &mut QuadMpc {
+    mpc.forget_derivatives();
+    mpc
+}
+
 /// One adaptive-teacher MPC step: `π_λ` with the learner as an action prior
 /// on the first control (falls back to no prior if the learner's covariance
 /// is not positive definite).
@@ -929,9 +1038,35 @@ fn adaptive_step(
     x: &State,
 ) -> MpcStep<12, 4> {
     match ActionPrior::new(learner.mean, learner.covariance) {
-        Ok(prior) => teacher.step(quad, cost, &prior, lambda, x),
-        Err(_) => teacher.step(quad, cost, &(), 0.0, x),
+        Ok(prior) => fresh(teacher).step(quad, cost, &prior, lambda, x),
+        Err(_) => fresh(teacher).step(quad, cost, &(), 0.0, x),
     }
+}
+
+/// PLATO's adaptive teacher at the first knot in closed form from the
+/// expert's controller (see [`AdaptiveSolve::FirstKnot`]). `None` if a
+/// covariance is not positive definite or the box QP fails.
+fn adaptive_first_knot(
+    expert: &Gauss,
+    learner: &Gauss,
+    alpha: f64,
+    lambda: f64,
+    quad: &Quadrotor,
+) -> Option<Gauss> {
+    let quu = precision_of(&expert.covariance)? * alpha;
+    let p = precision_of(&learner.covariance)? * lambda;
+    let h = quu + p;
+    let g = -(quu * expert.mean + p * learner.mean);
+    let lower = quad.control_lower();
+    let upper = quad.control_upper();
+    let sol = box_qp(&h, &g, &lower, &upper, &expert.mean, &Default::default())?;
+    let hinv = Cholesky::new((h + h.transpose()) * 0.5)?.inverse();
+    let covariance = (hinv + hinv.transpose()) * (0.5 * (alpha + lambda));
+    let finite = sol.x.iter().chain(covariance.iter()).all(|v| v.is_finite());
+    finite.then_some(Gauss {
+        mean: sol.x,
+        covariance,
+    })
 }
 
 /// Seeds of evaluation flight `k` at `iteration`.
@@ -986,7 +1121,11 @@ pub fn evaluate_policy<P: Policy<4> + Sync + ?Sized>(
         .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
     let command_dim = if config.commands.is_some() { 2 } else { 0 };
     let observer = if config.evaluation.noise {
-        Observer::new(&config.observation, command_dim, config.noise.proprioceptive)?
+        Observer::new(
+            &config.observation,
+            command_dim,
+            config.noise.proprioceptive,
+        )?
     } else {
         Observer::new(
             &noiseless(&config.observation),
@@ -1052,7 +1191,11 @@ pub fn trace_evaluation_flight<P: Policy<4> + ?Sized>(
         .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
     let command_dim = if config.commands.is_some() { 2 } else { 0 };
     let observer = if config.evaluation.noise {
-        Observer::new(&config.observation, command_dim, config.noise.proprioceptive)?
+        Observer::new(
+            &config.observation,
+            command_dim,
+            config.noise.proprioceptive,
+        )?
     } else {
         Observer::new(
             &noiseless(&config.observation),
@@ -1081,9 +1224,7 @@ fn fly_policy<P: Policy<4> + ?Sized>(
 ) -> Result<(f64, f64), AlgoError> {
     let mut scene = build_world(&config.world, world_seed)?;
     let mut rng = ChaCha8Rng::seed_from_u64(noise_seed);
-    let mut command = config
-        .commands
-        .map(|c| CommandState::sample(&c, &mut rng));
+    let mut command = config.commands.map(|c| CommandState::sample(&c, &mut rng));
     let mut x = safe_state_near(
         scene.as_ref(),
         0.0,
@@ -1127,10 +1268,7 @@ fn fly_policy<P: Policy<4> + ?Sized>(
         }
     }
     on_state(&x);
-    Ok((
-        cap_steps as f64 * quad.dt(),
-        quadrotor::position(&x).x - x0,
-    ))
+    Ok((cap_steps as f64 * quad.dt(), quadrotor::position(&x).x - x0))
 }
 
 /// Trains `method` with `config` from `seed` and returns one record per

@@ -35,7 +35,13 @@ fn unit(i: usize) -> Tangent {
 }
 
 /// Central-difference gradient of φ at 0 with step `h`.
-fn fd_gradient(cost: &TaskCost<'_>, quad: &Quadrotor, x: &State, u: &SVector<f64, 4>, h: f64) -> Tangent {
+fn fd_gradient(
+    cost: &TaskCost<'_>,
+    quad: &Quadrotor,
+    x: &State,
+    u: &SVector<f64, 4>,
+    h: f64,
+) -> Tangent {
     Tangent::from_fn(|i, _| {
         let e = unit(i) * h;
         (phi(cost, quad, x, u, &e) - phi(cost, quad, x, u, &(-e))) / (2.0 * h)
@@ -54,7 +60,8 @@ fn fd_hessian(
     for i in 0..12 {
         for j in i..12 {
             let (a, b) = (unit(i) * h, unit(j) * h);
-            let v = (phi(cost, quad, x, u, &(a + b)) - phi(cost, quad, x, u, &(a - b))
+            let v = (phi(cost, quad, x, u, &(a + b))
+                - phi(cost, quad, x, u, &(a - b))
                 - phi(cost, quad, x, u, &(b - a))
                 + phi(cost, quad, x, u, &(-a - b)))
                 / (4.0 * h * h);
@@ -118,12 +125,17 @@ fn check_expansion(seed: u64, x: State, u: SVector<f64, 4>) -> Result<(), TestCa
         let h = 1e-3;
         let mut du = SVector::<f64, 4>::zeros();
         du[k] = h;
-        let fd = (cost.stage_cost(0, &x, &(u + du)) - cost.stage_cost(0, &x, &(u - du))) / (2.0 * h);
+        let fd =
+            (cost.stage_cost(0, &x, &(u + du)) - cost.stage_cost(0, &x, &(u - du))) / (2.0 * h);
         prop_assert!((fd - exp.lu[k]).abs() <= 1e-6 * exp.lu.amax().max(1.0));
         let fd2 = (cost.stage_cost(0, &x, &(u + du)) - 2.0 * cost.stage_cost(0, &x, &u)
             + cost.stage_cost(0, &x, &(u - du)))
             / (h * h);
-        prop_assert!((fd2 - exp.luu[(k, k)]).abs() <= 1e-3, "luu {fd2} vs {}", exp.luu[(k, k)]);
+        prop_assert!(
+            (fd2 - exp.luu[(k, k)]).abs() <= 1e-3,
+            "luu {fd2} vs {}",
+            exp.luu[(k, k)]
+        );
     }
     prop_assert_eq!(exp.lux, SMatrix::<f64, 4, 12>::zeros());
 
