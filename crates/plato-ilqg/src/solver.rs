@@ -949,11 +949,8 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             // use the (vectorised) column-axpy products.
             let fxt = fx.transpose();
             let fut = fu.transpose();
-            let qx = e.lx + fxt * vx;
             let qu = e.lu + fut * vx;
-            let vf = vxx * fx;
             let vu = vxx * fu;
-            let qxx = mul_add(&e.lxx, &fxt, &vf);
             let quu = mul_add(&e.luu, &fut, &vu);
             let qux = mul_add(&e.lux, &vu.transpose(), fx);
             if !quu.iter().all(|v| v.is_finite()) {
@@ -1014,14 +1011,19 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             // Vx = Qx + Kᵀ (Quu k + Qu) + Quxᵀ k,
             // Vxx = Qxx + Kᵀ Quu K + Kᵀ Qux + Quxᵀ K = Qxx + Z + Zᵀ with
             // Z = Kᵀ (½ Quu K + Qux).
-            let gt = gain.transpose();
             let quu_k = quu * k;
-            vx = qx + gt * (quu_k + qu) + qux.transpose() * k;
-            let z = gt * mul_add(&qux, &(quu * 0.5), &gain);
-            vxx = qxx;
-            for c in 0..NDX {
-                for r in 0..NDX {
-                    vxx[(r, c)] += z[(r, c)] + z[(c, r)];
+            if t > 0 {
+                // (The value at knot 0 is never used.)
+                let qx = e.lx + fxt * vx;
+                let qxx = mul_add(&e.lxx, &fxt, &(vxx * fx));
+                let gt = gain.transpose();
+                vx = qx + gt * (quu_k + qu) + qux.transpose() * k;
+                let z = gt * mul_add(&qux, &(quu * 0.5), &gain);
+                vxx = qxx;
+                for c in 0..NDX {
+                    for r in 0..NDX {
+                        vxx[(r, c)] += z[(r, c)] + z[(c, r)];
+                    }
                 }
             }
             dv1 += k.dot(&qu);
