@@ -87,19 +87,18 @@ fn bench_solver(c: &mut Criterion) {
     c.bench_function("ilqg/iteration", |b| {
         b.iter_custom(|n| {
             let mut total = Duration::ZERO;
-            let mut running = false;
+            let mut need_start = true;
             for _ in 0..n {
-                if !running {
+                if need_start {
                     solver
                         .start(&quad, &cost, &(), 0.0, &x0, Some(&hover))
                         .expect("start");
-                    running = true;
                 }
                 let t = Instant::now();
                 let report = solver.iterate(&quad, &cost, &()).expect("iterate");
                 total += t.elapsed();
                 black_box(report.cost);
-                running = report.termination.is_none();
+                need_start = report.termination.is_some();
             }
             total
         })
@@ -143,7 +142,7 @@ fn bench_mpc_with(c: &mut Criterion, name: &str, iterations_per_step: usize, noi
         b.iter_custom(|n| {
             let mut total = Duration::ZERO;
             for _ in 0..n {
-                if k % 40 == 0 {
+                if k.is_multiple_of(40) {
                     mpc.reset();
                     x = x0;
                     let first = mpc.step(&quad, &cost, &(), 0.0, &x);
