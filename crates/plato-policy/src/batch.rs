@@ -294,6 +294,29 @@ impl<T: Real> BatchWork<T> {
         (&self.pgrad, &mut self.weights, &self.layout)
     }
 
+    /// Length of the padded parameter layout.
+    pub fn padded_len(&self) -> usize {
+        self.weights.len()
+    }
+
+    /// Writes the padded `T` weights back into `params` (model layout).
+    pub fn store_weights(&self, params: &mut [f64]) {
+        for &(off, poff, fan_in, out, rows) in &self.layout {
+            let dst = &mut params[off..off + fan_in * out + out];
+            let src = &self.weights[poff..poff + fan_in * rows + rows];
+            let (dw, db) = dst.split_at_mut(out * fan_in);
+            let (sw, sb) = src.split_at(rows * fan_in);
+            for (dcol, scol) in dw.chunks_exact_mut(out).zip(sw.chunks_exact(rows)) {
+                for (d, s) in dcol.iter_mut().zip(scol) {
+                    *d = s.to_f64();
+                }
+            }
+            for (d, s) in db.iter_mut().zip(sb) {
+                *d = s.to_f64();
+            }
+        }
+    }
+
     /// Copies (and converts) the model parameters into the padded buffers.
     pub fn load_weights(&mut self, params: &[f64]) {
         for l in 0..self.sizes.len() - 1 {

@@ -98,11 +98,12 @@ impl MlpConfig {
     }
 }
 
-/// Arithmetic of the minibatch forward/backward passes during training.
+/// Arithmetic of training: the minibatch forward/backward passes, the Adam
+/// moments and the working copy of the weights during an epoch.
 ///
-/// Either way the master weights (the model's parameters) and the
-/// per-sample loss and output-layer residuals are `f64`, and
-/// [`GaussianMlp::loss`], [`GaussianMlp::loss_and_gradient`],
+/// Either way the model's parameters are stored as `f64` (written back at
+/// the end of every epoch), the per-sample loss and output residuals are
+/// `f64`, and [`GaussianMlp::loss`], [`GaussianMlp::loss_and_gradient`],
 /// [`Policy::act`] and [`GaussianMlp::mean_jacobian`] are always `f64`.
 ///
 /// [`GaussianMlp::loss`]: crate::GaussianMlp::loss
@@ -112,11 +113,12 @@ impl MlpConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Arithmetic {
-    /// Activations, backpropagated gradients and the Adam moments and step
-    /// in `f32`, as Caffe (the paper's framework) trains: about 1.4× faster
-    /// per epoch here (single-precision SIMD products, 4-wide square roots).
-    /// The minibatch gradient then differs from the exact `f64` one by `f32`
-    /// rounding (relative ~1e-6), which does not matter to Adam. Default.
+    /// Activations, backpropagated gradients, Adam moments and the weights
+    /// being trained in `f32`, as Caffe (the paper's framework) trains:
+    /// about 1.4× faster per epoch here (single-precision SIMD products,
+    /// 4-wide Adam). The minibatch gradient differs from the exact `f64` one
+    /// by `f32` rounding (relative ~1e-6), and trained parameters are
+    /// `f32`-representable. Default.
     #[default]
     F32,
     /// Everything in `f64` (slower; for exact reproduction of the `f64`

@@ -77,11 +77,11 @@
 //! the step size and ε). A second [`GaussianMlp::fit`] warm-starts from the
 //! current weights with the frozen normalisation (the Adam moments restart
 //! at zero, as a fresh Caffe solver would), so its `initial_loss` equals the
-//! previous `final_loss` on the same data. The forward/backward passes and
-//! the Adam moments run in `f32` by default ([`Arithmetic::F32`], as Caffe
-//! trains; the master weights, the per-sample loss and the public loss,
-//! gradient, action and Jacobian API stay `f64`) or entirely in `f64`
-//! ([`Arithmetic::F64`]).
+//! previous `final_loss` on the same data. Training runs in `f32` by default
+//! ([`Arithmetic::F32`], as Caffe trains: passes, Adam moments and the
+//! weights being updated; the stored parameters, the per-sample loss and the
+//! public loss, gradient, action and Jacobian API stay `f64`) or entirely in
+//! `f64` ([`Arithmetic::F64`]).
 
 //! ## The covariance
 //!

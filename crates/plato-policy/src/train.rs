@@ -121,7 +121,11 @@ impl<const NU: usize> Trainer<NU> {
         }
         let bsz = self.config.batch_size.min(n);
         if self.work.cap() < bsz {
-            self.work = Work::new(self.config.arithmetic, &model.sizes, bsz);
+            // Larger batch buffers; the Adam moments are kept.
+            match &mut self.work {
+                Work::F64(w, _) => *w = BatchWork::new(&model.sizes, bsz),
+                Work::F32(w, _) => *w = BatchWork::new(&model.sizes, bsz),
+            }
         }
         self.perm.shuffle(&mut self.rng);
         let total = match &mut self.work {
@@ -154,7 +158,7 @@ impl<const NU: usize> Trainer<NU> {
     }
 }
 
-/// Adam's first and second moments, in the pass arithmetic (model layout).
+/// Adam's first and second moments, in the pass arithmetic (padded layout).
 #[derive(Debug, Clone)]
 struct Moments<T> {
     m: Vec<T>,
@@ -162,8 +166,7 @@ struct Moments<T> {
 }
 
 impl<T: Real> Moments<T> {
-    fn new(sizes: &[usize]) -> Self {
-        let n = crate::mlp::layer_layout(sizes).1;
+    fn new(n: usize) -> Self {
         Self {
             m: vec![T::ZERO; n],
             v: vec![T::ZERO; n],
@@ -181,8 +184,16 @@ enum Work {
 impl Work {
     fn new(arithmetic: Arithmetic, sizes: &[usize], cap: usize) -> Self {
         match arithmetic {
-            Arithmetic::F64 => Work::F64(BatchWork::new(sizes, cap), Moments::new(sizes)),
-            Arithmetic::F32 => Work::F32(BatchWork::new(sizes, cap), Moments::new(sizes)),
+            Arithmetic::F64 => {
+                let w = BatchWork::new(sizes, cap);
+                let n = w.padded_len();
+                Work::F64(w, Moments::new(n))
+            }
+            Arithmetic::F32 => {
+                let w = BatchWork::new(sizes, cap);
+                let n = w.padded_len();
+                Work::F32(w, Moments::new(n))
+            }
         }
     }
 
@@ -213,45 +224,36 @@ fn all_finite<T: Real>(v: &[T]) -> bool {
 /// Adam moments smaller than this are set to zero (see [`adam_update`]).
 const MOMENT_FLUSH: f64 = 1e-30;
 
-/// Adam update of one contiguous run of parameters, in the pass
-/// arithmetic `T`; the f64 master weights receive the step and the `T` copy
-/// of the weights is refreshed from them.
-#[allow(clippy::too_many_arguments)]
+/// Adam update of one contiguous run of weights, in the pass arithmetic.
 #[inline(always)]
 fn adam_update<T: Real>(
-    p: &mut [f64],
-    g: &[T],
     w: &mut [T],
+    g: &[T],
     m: &mut [T],
     v: &mut [T],
     wd: T,
     (b1, b2, lr_t, eps_t): (T, T, T, T),
 ) {
     let (c1, c2) = (T::of(1.0) - b1, T::of(1.0) - b2);
-    // Moments below `TINY` are flushed to zero: the first moment of a
-    // parameter whose gradient has become zero (a dead ReLU unit) decays
+    // Moments below `MOMENT_FLUSH` are set to zero: the first moment of a
+    // weight whose gradient has become zero (a dead ReLU unit) decays
     // geometrically into subnormal numbers, on which x86 arithmetic is ~100×
-    // slower. At that size they cannot move a parameter (the step is at
-    // most α·1e-30/ε).
+    // slower. At that size they cannot move a weight (the step is at most
+    // α·1e-30/ε).
     let tiny = T::of(MOMENT_FLUSH);
-    for ((((pi, &gi), wi), mi), vi) in p
-        .iter_mut()
-        .zip(g)
-        .zip(w.iter_mut())
-        .zip(m.iter_mut())
-        .zip(v.iter_mut())
-    {
+    for (((wi, &gi), mi), vi) in w.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
         let gi = gi + wd * *wi;
         let mn = b1 * *mi + c1 * gi;
         let vn = b2 * *vi + c2 * gi * gi;
         *mi = if mn.abs() < tiny { T::ZERO } else { mn };
         *vi = if vn < tiny { T::ZERO } else { vn };
-        *pi -= (lr_t * *mi / (vi.sqrt() + eps_t)).to_f64();
-        *wi = T::of(*pi);
+        *wi = *wi - lr_t * *mi / (vi.sqrt() + eps_t);
     }
 }
 
-/// One epoch over the permutation `perm`; returns the summed per-sample loss.
+/// One epoch over the permutation `perm`; returns the summed per-sample
+/// loss. The weights live in `work` (in `T`) during the epoch and are
+/// written back to the model at its end, or when an error stops it.
 #[allow(clippy::too_many_arguments)]
 fn run_epoch<const NU: usize, T: Real>(
     model: &mut GaussianMlp<NU>,
@@ -263,13 +265,26 @@ fn run_epoch<const NU: usize, T: Real>(
     step: &mut i32,
     epoch: usize,
 ) -> Result<f64, PolicyError> {
+    work.load_weights(&model.params);
+    let result = epoch_steps(model, data, perm, cfg, work, moments, step, epoch);
+    work.store_weights(&mut model.params);
+    result
+}
+
+#[allow(clippy::too_many_arguments)]
+fn epoch_steps<const NU: usize, T: Real>(
+    model: &GaussianMlp<NU>,
+    data: &Dataset<NU>,
+    perm: &[usize],
+    cfg: &TrainConfig,
+    work: &mut BatchWork<T>,
+    moments: &mut Moments<T>,
+    step: &mut i32,
+    epoch: usize,
+) -> Result<f64, PolicyError> {
     let n = perm.len();
     let mut total = 0.0;
     let mut start = 0;
-    // The `T` weights are kept in step with the f64 master weights by the
-    // Adam update; load them once per epoch.
-    work.load_weights(&model.params);
-    let n_layers = model.sizes.len() - 1;
     while start < n {
         let end = (start + cfg.batch_size).min(n);
         let idx = &perm[start..end];
@@ -283,10 +298,9 @@ fn run_epoch<const NU: usize, T: Real>(
         *step = step.saturating_add(1);
         // Adam with the bias corrections folded into the step size and
         // epsilon (Kingma & Ba, end of section 2):
-        // θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ)).
-        // The moments and the step are in the pass arithmetic `T` (f32 by
-        // default: 4-wide square roots and divisions); the master weights
-        // are f64 and the `T` copy of the weights is refreshed from them.
+        // θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ)),
+        // on the padded `T` weights (the padding rows have zero gradient and
+        // stay zero).
         let bc1 = 1.0 - cfg.beta1.powi(*step);
         let bc2 = (1.0 - cfg.beta2.powi(*step)).sqrt();
         let hyper = (
@@ -295,46 +309,24 @@ fn run_epoch<const NU: usize, T: Real>(
             T::of(cfg.learning_rate * bc2 / bc1),
             T::of(cfg.epsilon * bc2),
         );
-        let (m, v) = (&mut moments.m, &mut moments.v);
         let wd = T::of(cfg.weight_decay);
-        let params = &mut model.params;
-        for &(off, poff, fan_in, out, rows) in &lay[..n_layers] {
-            let nw = fan_in * out;
-            if rows == out {
-                let (r, pr) = (off..off + nw, poff..poff + nw);
-                adam_update(
-                    &mut params[r.clone()],
-                    &pg[pr.clone()],
-                    &mut pw[pr],
-                    &mut m[r.clone()],
-                    &mut v[r],
-                    wd,
-                    hyper,
-                );
-            } else {
-                for p in 0..fan_in {
-                    let r = off + p * out..off + (p + 1) * out;
-                    let pr = poff + p * rows..poff + p * rows + out;
-                    adam_update(
-                        &mut params[r.clone()],
-                        &pg[pr.clone()],
-                        &mut pw[pr],
-                        &mut m[r.clone()],
-                        &mut v[r],
-                        wd,
-                        hyper,
-                    );
-                }
-            }
-            let r = off + nw..off + nw + out;
-            let pb = poff + fan_in * rows;
-            let pr = pb..pb + out;
+        let (m, v) = (&mut moments.m, &mut moments.v);
+        for &(_, poff, fan_in, _, rows) in lay {
+            let nw = fan_in * rows;
+            let (wr, br) = (poff..poff + nw, poff + nw..poff + nw + rows);
             adam_update(
-                &mut params[r.clone()],
-                &pg[pr.clone()],
-                &mut pw[pr],
-                &mut m[r.clone()],
-                &mut v[r],
+                &mut pw[wr.clone()],
+                &pg[wr.clone()],
+                &mut m[wr.clone()],
+                &mut v[wr],
+                wd,
+                hyper,
+            );
+            adam_update(
+                &mut pw[br.clone()],
+                &pg[br.clone()],
+                &mut m[br.clone()],
+                &mut v[br],
                 T::ZERO,
                 hyper,
             );
