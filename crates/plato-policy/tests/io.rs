@@ -177,3 +177,34 @@ fn configs_round_trip_through_json() {
     assert_eq!(mlp.hidden, vec![40, 40]);
     assert_eq!(mlp.activation, plato_policy::Activation::Tanh);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
+
+    /// Any architecture, normalisation and parameters survive JSON exactly.
+    #[test]
+    fn json_round_trip_is_exact_for_random_models(
+        (d, config) in crate::strategies::architecture(),
+        shift in -1e3f64..1e3,
+        seed in proptest::prelude::any::<u64>(),
+    ) {
+        let mut data = Dataset::<3>::new(d).unwrap();
+        for i in 0..5 {
+            let o: Vec<f64> = (0..d).map(|j| shift + ((i * 7 + j * 3) as f64).sin() / 3.0).collect();
+            let mu = SVector::<f64, 3>::from_fn(|k, _| 440.0 + (i + k) as f64 * 1.7);
+            data.push(&o, mu, SMatrix::<f64, 3, 3>::identity() * 1e-3).unwrap();
+        }
+        let mut m = GaussianMlp::<3>::new(d, MlpConfig { seed, ..config }).unwrap();
+        m.fit_normalisation(&data).unwrap();
+        let p: Vec<f64> = m.parameters().iter().enumerate().map(|(i, v)| v + (i as f64).cos() / 7.0).collect();
+        m.set_parameters(&p).unwrap();
+        let back = GaussianMlp::<3>::from_json(&m.to_json()).unwrap();
+        proptest::prop_assert_eq!(&back, &m);
+        for s in data.iter() {
+            let (a, b) = (m.act(s.observation).unwrap(), back.act(s.observation).unwrap());
+            for k in 0..3 {
+                proptest::prop_assert_eq!(a.mean[k].to_bits(), b.mean[k].to_bits());
+            }
+        }
+    }
+}
