@@ -13,8 +13,10 @@
 //!   solve).
 //! * `algos/supervised_step`: the same with a single MPC solve (`π*`
 //!   executed and labelled).
-//! * `algos/eval_step`: one step of a learned policy flying alone (sensing,
-//!   forward pass, RK4, collision), measured over a 10 s evaluation flight.
+//! * `algos/eval_flight_10s`: one evaluation flight of a learned policy
+//!   flying alone (sensing, forward pass, RK4, collision per step), capped
+//!   at 10 s; the flight's length is printed so that the time per step can
+//!   be derived.
 //!
 //! Simulated flight time per wall second is `dt / t_step` with dt = 0.03 s.
 //! Everything is seeded. Run with `cargo bench -p plato --bench algos`.
@@ -61,7 +63,12 @@ fn training_steps(c: &mut Criterion) {
 }
 
 fn evaluation(c: &mut Criterion) {
-    let trainer = trained(Method::Supervised, AdaptiveSolve::Mpc);
+    // A policy that flies for a while: three PLATO iterations of 30 s.
+    let mut trainer =
+        Trainer::new(TrainerConfig::quick(), Method::Plato { lambda: 10.0 }, 7).expect("config");
+    for _ in 0..3 {
+        trainer.run_iteration(&mut ()).expect("iteration");
+    }
     let config = TrainerConfig {
         evaluation: EvalConfig {
             flights: 1,
@@ -70,6 +77,12 @@ fn evaluation(c: &mut Criterion) {
         },
         ..trainer.config().clone()
     };
+    let probe = evaluate_policy(trainer.policy(), &config, 3, 0).expect("evaluation");
+    eprintln!(
+        "algos/eval_flight_10s: the benchmarked flight lasts {:.2} s ({} control steps)",
+        probe.mttf_s,
+        (probe.mttf_s / 0.03).round()
+    );
     let mut group = c.benchmark_group("algos");
     group.sample_size(20);
     group.bench_function("eval_flight_10s", |b| {

@@ -177,8 +177,9 @@ pub enum AdaptiveSolve {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TeacherConfig {
-    /// Control knots of the horizon, in `1..=500`. Default 20 (0.6 s at
-    /// dt = 0.03 s).
+    /// Control knots of the horizon, in `1..=500`. Default 12 (0.36 s at
+    /// dt = 0.03 s: with the default obstacle weight the MPC flies the
+    /// forest without crashes from 10 knots on, and each knot costs time).
     pub horizon: usize,
     /// Receding-horizon settings of every MPC (`π*`, `π_λ`). Defaults: 1
     /// iteration per warm-started step, 30 after a (re)start, temperature

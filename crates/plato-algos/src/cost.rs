@@ -27,7 +27,7 @@ pub const VEHICLE_RADIUS: f64 = 0.23;
 /// ```
 ///
 /// with the paper's weights as defaults (`w_u = 5e-3`, reading the paper's
-/// "5^-3" as 5·10⁻³). `sd(p)` is the scene's signed distance from the
+/// "5^-3" as 5·10⁻³) except the obstacle weight `w_o` (see its field). `sd(p)` is the scene's signed distance from the
 /// surface of the vehicle's collision sphere ([`vehicle_radius_m`](Self::vehicle_radius_m))
 /// to the nearest obstacle or the ground, and `φ_δ` the smoothed hinge
 /// (see [`TaskCost`]).
@@ -58,7 +58,14 @@ pub struct TaskCostConfig {
     /// `w_u`, per (rad/s)². Default 5e-3. In `(0, 1e9]` (strictly positive:
     /// it keeps the control Hessian positive definite).
     pub control_weight: f64,
-    /// `w_o`, per metre of hinge. Default 1e3. In `[0, 1e9]`.
+    /// `w_o`, per metre of hinge. Default 5e4; in `[0, 1e9]`. The paper
+    /// prints 1e3, but with it this crate's MPC (short horizon, one
+    /// iteration per step) trades collisions for velocity tracking: flying
+    /// straight at a trunk costs `1e3 · (d_safe + 0.73 m)` per step at most,
+    /// less than slowing down or side-stepping under the 1e3 velocity and
+    /// 1e4 orientation weights. Measured in the default forest without
+    /// noise, 60 s per seed, 4 seeds: 17 crashes per minute with 1e3, 1–7
+    /// with 1e4, 0 with 3e4 (horizon ≥ 15) and 0 with 5e4 (horizon ≥ 10).
     pub obstacle_weight: f64,
     /// `d_safe`: clearance (m) between the collision sphere and the nearest
     /// obstacle below which the hinge is active. Default 0.5 m: with the

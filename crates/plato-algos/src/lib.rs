@@ -1,9 +1,110 @@
 //! # plato-algos
 //!
-//! PLATO (Kahn et al., ICRA 2017) and its baselines for the quadrotor
-//! navigation tasks: the task cost, the teachers and supervisors, the
-//! reset-free training loop and the MTTF evaluation. (Full documentation in
-//! progress.)
+//! PLATO (Policy Learning using Adaptive Trajectory Optimization, Kahn,
+//! Zhang, Levine & Abbeel, ICRA 2017) and its baselines for the quadrotor
+//! navigation tasks, trained on one continuous, reset-free flight and
+//! evaluated by the mean time to failure (MTTF) of the learned policy.
+//!
+//! Scope: the quadrotor task cost with its second-order expansion
+//! ([`TaskCost`]); the teachers and supervisors ([`Method`],
+//! [`BetaSchedule`]); the training loop of Algorithm 1 and MPC-GPS's
+//! episodic loop ([`Trainer`]); the evaluation ([`evaluate_policy`]); the
+//! configurations ([`TrainerConfig`] and its parts, serde, validated) and the
+//! results ([`IterationRecord`]). Not in scope: the dynamics
+//! (`plato-dynamics`), the iLQG/MPC solver (`plato-ilqg`), the worlds and
+//! sensors (`plato-world`), the network (`plato-policy`), experiment files,
+//! plots and command-line tools (`plato-experiments`).
+//!
+//! ## Methods
+//!
+//! | method | executed at step t | label appended to D |
+//! |---|---|---|
+//! | [`Method::Supervised`] | `u ~ π*` | `π*` |
+//! | [`Method::Dagger`] | `u ~ π*` with prob. `β_i`, else `u ~ π_θ` (per step) | `π*` |
+//! | [`Method::DaggerCoaching`] | `u ~ π*` with prob. `β_i`, else `u ~ π_θ` (per step) | `π_λ` |
+//! | [`Method::Plato`] | `u ~ π_λ` | `π*` |
+//! | [`Method::MpcGps`] | `u ~ π_λ^GPS` (episodes, deterministic resets) | `π_λ^GPS` |
+//!
+//! `π*` is max-entropy iLQG MPC on the task cost from the true state;
+//! `π_λ` adds `λ KL(π ‖ π_θ(·|o_t))` on the first control (an
+//! [`ActionPrior`](plato_ilqg::ActionPrior)); `π_θ` is the Gaussian MLP on
+//! the noisy observation. `λ = 0` is supervised learning exactly (same
+//! records bit for bit); `λ → ∞` approaches DAgger 1-0. `β_i` schedules are
+//! per [`BetaSchedule`].
+//!
+//! ## Algorithm 1 (reset-free)
+//!
+//! ```text
+//! D ← ∅, π_θ untrained
+//! for i in 0..N:                                   iteration = flight_time_s of flight
+//!     for each control step (dt = 0.03 s) of the one continuous flight:
+//!         o_t ← sensor + proprioception of x_t, with noise
+//!         solve the controllers the method needs from x_t (π*, π_λ)
+//!         execute a sample of the method's controller + motor noise (clamped)
+//!         D ← D ∪ {(o_t, μ_label, Σ_label⁻¹)}
+//!         on a crash: count it, restart 5 m further on, level, at cruise speed
+//!     refit π_θ on D (warm start); evaluate it → IterationRecord i
+//! ```
+//!
+//! See [`Trainer`] for the details (random streams, reset rule, MPC-GPS).
+//!
+//! ## Choices the paper leaves open (defaults)
+//!
+//! * **Cost** ([`TaskCostConfig`]): the paper's weights, orientation as
+//!   the rotation-vector error `|Log(q*⁻¹ q)|²`, a smoothed hinge of width
+//!   0.1 m with a Gauss–Newton curvature, `d_safe` = 0.5 m of clearance
+//!   around the 0.23 m collision sphere, target height 1.2 m, 2 m/s along +x
+//!   in the forest (6 m/s along the track in the canyon) — and an obstacle
+//!   weight of 5e4 instead of the paper's 1e3 (with 1e3 the MPC ploughs
+//!   through trunks; see [`TaskCostConfig::obstacle_weight`]).
+//! * **Teacher** ([`TeacherConfig`]): 12 knots (0.36 s), one warm-started
+//!   iLQG iteration per step, temperature `α = 5`. Executed actions are
+//!   samples of the controller (Algorithm 1); `λ` acts relative to `α`
+//!   (λ = 10 is a good value in the forest).
+//! * **Noise** ([`NoiseConfig`]): 5 rad/s on each motor; 0.01 on the
+//!   quaternion, 0.05 m/s, 0.05 rad/s on the velocities; 0.05 m on the laser
+//!   ranges (0.01 on camera intensities).
+//! * **Iterations**: record `i` evaluates the policy trained on the data of
+//!   iterations `0..=i` (so record 0 is the policy after one round of
+//!   supervised data); evaluate the untrained net with [`evaluate_policy`]
+//!   before training if wanted. Before its first fit the learner is treated
+//!   as uninformative, so every method's iteration 0 is supervised.
+//! * **Failures**: collision of the sphere with a trunk, wall or the ground,
+//!   leaving the flight envelope (above 4 m, more than 12 m off the track),
+//!   or a non-finite state. In training a failure is counted and the vehicle
+//!   restarts at a free point 5 m further along the track, level, at the
+//!   target velocity; the MPC warm starts are dropped.
+//! * **Evaluation** ([`EvalConfig`]): 20 flights of the policy alone from
+//!   fresh starts in fresh world sections, executing its **mean** action
+//!   (plus motor noise), capped at 60 s; the same flights at every
+//!   iteration (common random numbers).
+//!
+//! ## Example
+//!
+//! A (very) short PLATO run: one iteration of 1 s of flight, one 1 s
+//! evaluation flight.
+//!
+//! ```
+//! use plato_algos::{EvalConfig, Method, Trainer, TrainerConfig};
+//!
+//! let mut config = TrainerConfig {
+//!     iterations: 2,
+//!     flight_time_s: 1.0,
+//!     evaluation: EvalConfig { flights: 1, max_flight_time_s: 1.0, ..EvalConfig::default() },
+//!     ..TrainerConfig::forest_laser()
+//! };
+//! config.training.epochs = 2;
+//! let mut trainer = Trainer::new(config, Method::Plato { lambda: 10.0 }, 42)?;
+//! let record = trainer.run_iteration(&mut ())?;
+//! assert_eq!(record.iteration, 0);
+//! assert_eq!(record.training_steps, 33); // 1 s at dt = 0.03 s
+//! assert_eq!(record.dataset_size, 33);
+//! assert!(record.mttf_s > 0.0 && record.mttf_s <= 1.0);
+//! // Stepwise use: one more control step of the continuous flight.
+//! let crashed = trainer.step(&mut ())?;
+//! assert!(!crashed || trainer.state().is_some());
+//! # Ok::<(), plato_algos::AlgoError>(())
+//! ```
 #![warn(missing_docs)]
 
 pub mod config;

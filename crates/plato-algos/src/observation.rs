@@ -160,11 +160,13 @@ impl Observer {
         }
     }
 
-    /// Jacobian `∂o/∂dx` (`rows = proprioceptive_dim()`, 12 columns,
-    /// column-major into `out`) of the state-determined leading part of the
-    /// observation at `x`, for the tangent `[dp, dθ (body), dv, dω]`.
-    /// Sensor values (ranges, pixels, map) are not differentiated.
-    pub(crate) fn state_jacobian(&self, x: &SVector<f64, 13>) -> SMatrix<f64, 12, 12> {
+    /// Jacobian `∂o/∂dx` of the state-determined leading part of the
+    /// observation (its first [`proprioceptive_dim`](Self::proprioceptive_dim)
+    /// rows; the remaining rows are zero) at `x`, for the tangent
+    /// `[dp, dθ (body), dv, dω]`, without noise. Sensor values (ranges,
+    /// pixels, map) are not differentiated. Used to linearise the learner
+    /// for MPC-GPS.
+    pub fn state_jacobian(&self, x: &SVector<f64, 13>) -> SMatrix<f64, 12, 12> {
         // Rows laid out as the observation's leading part; unused rows zero.
         let mut j = SMatrix::<f64, 12, 12>::zeros();
         let q = quadrotor::orientation(x);

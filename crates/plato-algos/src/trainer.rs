@@ -268,10 +268,21 @@ struct Flight {
 ///   consume randomness. Before the first fit the learner is treated as
 ///   uninformative (no KL terms), so iteration 0 of every method collects
 ///   supervised data with `π*`.
-/// * With `label_from_teacher_plan` (default), PLATO's `π*` is solved by a
-///   separate iLQG from the adaptive teacher's plan of the same step
+/// * `π_λ` ([`AdaptiveSolve`]): by default a second MPC with the learner as
+///   an action prior on the first control (its own warm start); with
+///   `label_from_teacher_plan` (default), PLATO's `π*` is then solved by a
+///   separate iLQG from that teacher's plan of the same step
 ///   (`label_iterations` iterations); if that solve fails, the expert MPC
 ///   (own warm start, recovery ladder) is used and the failure counted.
+///   With [`AdaptiveSolve::FirstKnot`], `π*` is solved by the expert MPC and
+///   `π_λ` follows in closed form from its first-knot controller (one solve
+///   per step; exact in iLQG's local quadratic model because the KL term
+///   touches the first control only).
+/// * Every MPC step starts with [`Mpc::forget_derivatives`]: plato-ilqg's
+///   warm start otherwise re-uses the plan's Jacobians and predicted next
+///   state at knot 0 even when the measured state differs from the
+///   prediction (see the crate's bench notes), which made the noisy MPC
+///   diverge.
 /// * MPC-GPS ([`Method::MpcGps`]): each iteration runs one episode per
 ///   condition `c` (a world seeded from `(seed, c)`, a fixed start state at
 ///   x = 0), each `flight_time_s / conditions` long, ending early at a

@@ -4,4 +4,5 @@ mod config;
 mod cost;
 mod instrumented;
 mod learning;
+mod observation;
 mod strategies;
