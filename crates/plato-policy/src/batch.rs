@@ -420,6 +420,9 @@ impl<T: Real> BatchWork<T> {
         let precs = data.precisions_flat();
         let gscale = grad_scale;
         let r_out = rows[n_layers - 1];
+        // ∂ℓ/∂ŷ_k = 2 s_k (P S (ŷ − ŷ*))_k / c, times the caller's scale.
+        let inv_c = 1.0 / c;
+        let gfac: [f64; NU] = std::array::from_fn(|k| 2.0 * gscale.unwrap_or(0.0) * s[k] * inv_c);
         let mut total = 0.0;
         {
             let y = &acts[n_layers][..r_out * bsz];
@@ -444,14 +447,14 @@ impl<T: Real> BatchWork<T> {
                         q += pj * r;
                     }
                     li += rs[k] * q;
-                    if let Some(gs) = gscale {
-                        gj[k] = T::of(2.0 * gs * s[k] * q / c);
+                    if gscale.is_some() {
+                        gj[k] = T::of(gfac[k] * q);
                     }
                 }
                 if gscale.is_some() {
                     gj[NU..].iter_mut().for_each(|v| *v = T::ZERO);
                 }
-                total += li / c;
+                total += li * inv_c;
             }
         }
 
