@@ -1,14 +1,15 @@
 //! Batched forward/backward passes on preallocated buffers, generic over the
-//! arithmetic type (`f64` for the exact loss and gradient, `f32` optionally
-//! for fast training).
+//! arithmetic type (`f64` for the exact loss and gradient and for
+//! `Arithmetic::F64` training, `f32` for the default fast training).
 //!
 //! Layout: every batch matrix is column-major with one column per sample.
 //! Products with every dimension above [`SMALL_DIM`] go through nalgebra's
 //! `gemm` on strided views of the buffers, which dispatches to
-//! `matrixmultiply`'s runtime-detected SIMD kernels (AVX2/AVX-512). The
-//! output layer (`NU` rows, usually 4) uses fixed-size loops over `[T; NU]`;
-//! other small products use plain loops. (nalgebra's own fallback for small
-//! dynamic products is avoided: with a row-strided operand it trips a debug
+//! `matrixmultiply`'s runtime-detected SIMD kernels (AVX2/AVX-512). When
+//! `NU ≤ SMALL_DIM` the output layer is padded with zero rows to 8 so that
+//! its products take that path too; other small products (tiny test
+//! networks) use plain loops. (nalgebra's own fallback for small dynamic
+//! products is avoided: with a row-strided operand it trips a debug
 //! precondition in nalgebra 0.35.)
 
 use std::fmt::Debug;

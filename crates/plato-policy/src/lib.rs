@@ -82,14 +82,17 @@
 //! weights being updated; the stored parameters, the per-sample loss and the
 //! public loss, gradient, action and Jacobian API stay `f64`) or entirely in
 //! `f64` ([`Arithmetic::F64`]).
-
+//!
 //! ## The covariance
 //!
 //! After fitting, `Σ_θ = P̄⁻¹` with `P̄ = (1/N) Σ_i P_i` in raw units (so
-//! `Σ_θ` is in (rad/s)²): the maximiser of the expected log-likelihood of the
-//! teacher under a constant-covariance learner (Levine & Koltun 2013). The
-//! inverse goes through an eigendecomposition with eigenvalues floored at
-//! [`COVARIANCE_EIGEN_FLOOR`]` · λ_max` ([`covariance_from_precisions`]).
+//! `Σ_θ` is in (rad/s)²). This is the constant covariance that minimises the
+//! average `KL(π_θ ‖ π*)` over the training points (Levine & Koltun 2013):
+//! the Σ-dependent part is `½ tr(P̄ Σ) − ½ ln|Σ|`, stationary at
+//! `Σ = P̄⁻¹`. The inverse goes through an eigendecomposition with
+//! eigenvalues floored at [`COVARIANCE_EIGEN_FLOOR`]` · λ_max`
+//! ([`covariance_from_precisions`]); before the first fit the covariance is
+//! the identity (or what [`GaussianMlp::set_covariance`] set).
 //!
 //! ## Allocation and threads
 //!
@@ -103,8 +106,9 @@
 //! through nalgebra's `gemm` on views of those buffers, which runs
 //! `matrixmultiply`'s runtime-detected AVX2/AVX-512 kernels (`matrixmultiply`
 //! itself allocates its packing buffer inside each product; that is outside
-//! this crate's control). The output layer is padded to 8 rows inside the
-//! batch buffers so its products take the same SIMD path.
+//! this crate's control). When `NU ≤ 5` the output layer is padded to 8
+//! rows inside the batch buffers so that its products take the same SIMD
+//! path.
 //!
 //! ## Example
 //!
