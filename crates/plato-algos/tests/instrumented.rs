@@ -381,3 +381,16 @@ fn full_state_observation_has_the_local_map() {
             .all(|s| s.observation[12..].iter().all(|d| d.abs() <= 3.0))
     );
 }
+
+#[test]
+fn trainers_and_records_can_move_across_threads() {
+    fn assert_send<T: Send>() {}
+    assert_send::<Trainer>();
+    assert_send::<IterationRecord>();
+    // A run moved into another thread gives the same records.
+    let here = comparable(run(tiny(), Method::Supervised, 14).0);
+    let there = std::thread::spawn(|| comparable(run(tiny(), Method::Supervised, 14).0))
+        .join()
+        .unwrap();
+    assert_eq!(here, there);
+}
