@@ -824,7 +824,9 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             }
             // On the nominal state the feedback term is exactly zero (skip
             // `difference`, whose round-off could break the reuse below).
-            let same_state = t == 0 || x == self.sol.states[t];
+            // At knot 0 of a warm start the measured `x0` generally differs
+            // from the shifted plan's first state: feedback applies there too.
+            let same_state = x == self.sol.states[t];
             if !same_state {
                 let dx = dynamics.difference(&self.sol.states[t], &x);
                 u += self.sol.gains[t] * dx;

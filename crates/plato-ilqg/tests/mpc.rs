@@ -85,6 +85,7 @@ fn jacobian_reuse_on_the_predicted_state_is_exact() {
     let mut a = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
     let mut x = state_at_rest(&Vector3::zeros());
     let mut reused = 0;
+    let (mut steps, mut disturbed) = (0, 0);
     for _ in 0..30 {
         let mut b = a.clone();
         b.forget_derivatives();
@@ -97,9 +98,59 @@ fn jacobian_reuse_on_the_predicted_state_is_exact() {
         assert_eq!(a.planned_states(), b.planned_states());
         assert!(sa.stats.jacobian_evaluations <= sb.stats.jacobian_evaluations);
         reused += sb.stats.jacobian_evaluations - sa.stats.jacobian_evaluations;
-        x = quad.step(&x, &sa.mean);
+        // Every third step a disturbance: the measured state differs from
+        // the prediction and nothing may be re-used (regression: knot 0 used
+        // to re-use the stale prediction).
+        let disturbance = if steps % 3 == 2 { 2.0 } else { 0.0 };
+        x = quad.step(
+            &x,
+            &(sa.mean + SVector::<f64, 4>::new(disturbance, -disturbance, 0.0, 0.0)),
+        );
+        steps += 1;
+        if disturbance > 0.0 {
+            disturbed += 1;
+        }
     }
-    assert!(reused > 0);
+    assert!(reused > 0 && disturbed > 0 && steps == 30);
+}
+
+/// A warm start from a disturbed state equals a warm start whose plan never
+/// had derivatives: the initial rollout starts at the measured state with the
+/// shifted feedback, `u_0 = ū_0 + K_0 (x_0 ⊖ x̄_0)`.
+#[test]
+fn warm_start_from_a_disturbed_state_uses_the_measured_state() {
+    let quad = quad();
+    let cost = point_to_point_cost(&quad, &goal());
+    let cfg = MpcConfig {
+        iterations_per_step: 1,
+        ..Default::default()
+    };
+    let mut mpc = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
+    let x0 = state_at_rest(&Vector3::zeros());
+    mpc.step(&quad, &cost, &(), 0.0, &x0);
+    let predicted = mpc.planned_states()[1];
+    let gain1 = mpc.solution().gains[1];
+    let u1 = mpc.planned_controls()[1];
+    let mut x1 = predicted;
+    x1[0] += 0.05; // 5 cm off in x
+    x1[8] -= 0.2; // 0.2 m/s off in y velocity
+    let mut fresh = mpc.clone();
+    fresh.forget_derivatives();
+    let a = mpc.step(&quad, &cost, &(), 0.0, &x1);
+    let b = fresh.step(&quad, &cost, &(), 0.0, &x1);
+    assert_eq!(a.mean, b.mean);
+    assert_eq!(a.stats, b.stats);
+    assert_eq!(mpc.planned_states()[0], x1);
+    // The initial rollout's first control is the shifted feedback law at x1.
+    let expected = quad.clamp_control(&(u1 + gain1 * quad.difference(&predicted, &x1)));
+    assert!(a.stats.initial_cost.is_finite());
+    let mut solver = plato_ilqg::Ilqg::<13, 12, 4>::new(T, cfg.solver).unwrap();
+    let mut init = mpc.planned_controls().to_vec();
+    init[0] = expected;
+    solver
+        .start(&quad, &cost, &(), 0.0, &x1, Some(&init))
+        .unwrap();
+    assert_eq!(solver.solution().controls[0], expected);
 }
 
 #[test]
