@@ -8,7 +8,7 @@
 
 pub use plato_algos as algos;
 pub use plato_dynamics as dynamics;
+pub use plato_experiments as experiments;
 pub use plato_ilqg as ilqg;
 pub use plato_policy as policy;
 pub use plato_world as world;
-pub use plato_experiments as experiments;

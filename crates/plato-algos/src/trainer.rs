@@ -278,11 +278,6 @@ struct Flight {
 ///   `π_λ` follows in closed form from its first-knot controller (one solve
 ///   per step; exact in iLQG's local quadratic model because the KL term
 ///   touches the first control only).
-/// * Every MPC step starts with [`Mpc::forget_derivatives`]: plato-ilqg's
-///   warm start otherwise re-uses the plan's Jacobians and predicted next
-///   state at knot 0 even when the measured state differs from the
-///   prediction (see the crate's bench notes), which made the noisy MPC
-///   diverge.
 /// * MPC-GPS ([`Method::MpcGps`]): each iteration runs one episode per
 ///   condition `c` (a world seeded from `(seed, c)`, a fixed start state at
 ///   x = 0), each `flight_time_s / conditions` long, ending early at a
@@ -805,12 +800,12 @@ impl Trainer {
         let mut kl = None;
         match method {
             Method::Supervised | Method::Dagger { .. } => {
-                let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
+                let e = expert.step(quad, &cost, &(), 0.0, &x);
                 label_ok = e.recovery != Some(Recovery::Nominal);
                 expert_g = Some((&e).into());
             }
             Method::DaggerCoaching { .. } => {
-                let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
+                let e = expert.step(quad, &cost, &(), 0.0, &x);
                 let eg: Gauss = (&e).into();
                 expert_g = Some(eg);
                 label_ok = e.recovery != Some(Recovery::Nominal);
@@ -831,7 +826,7 @@ impl Trainer {
                 }
             }
             Method::Plato { .. } if first_knot && uses_prior => {
-                let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
+                let e = expert.step(quad, &cost, &(), 0.0, &x);
                 let eg: Gauss = (&e).into();
                 label_ok = e.recovery != Some(Recovery::Nominal);
                 expert_g = Some(eg);
@@ -881,13 +876,13 @@ impl Trainer {
                                 // Its warm start is stale: solve cold.
                                 expert.reset();
                             }
-                            let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
+                            let e = expert.step(quad, &cost, &(), 0.0, &x);
                             label_ok = e.recovery != Some(Recovery::Nominal);
                             (&e).into()
                         }
                     });
                 } else {
-                    let e = fresh(expert).step(quad, &cost, &(), 0.0, &x);
+                    let e = expert.step(quad, &cost, &(), 0.0, &x);
                     label_ok = e.recovery != Some(Recovery::Nominal);
                     expert_g = Some((&e).into());
                 }
@@ -895,7 +890,7 @@ impl Trainer {
             Method::MpcGps { .. } => {
                 if let Some((prior, t, lam)) = gps {
                     let view = Offset { prior, offset: t };
-                    let a = fresh(teacher).step(quad, &cost, &view, lam, &x);
+                    let a = teacher.step(quad, &cost, &view, lam, &x);
                     label_ok = a.recovery != Some(Recovery::Nominal);
                     if let Some(term) = view.term(0) {
                         let pm = term.mean_at(quad, &x);
@@ -903,7 +898,7 @@ impl Trainer {
                     }
                     adaptive_g = Some((&a).into());
                 } else {
-                    let e = fresh(teacher).step(quad, &cost, &(), 0.0, &x);
+                    let e = teacher.step(quad, &cost, &(), 0.0, &x);
                     label_ok = e.recovery != Some(Recovery::Nominal);
                     expert_g = Some((&e).into());
                 }
@@ -1022,21 +1017,6 @@ impl Trainer {
     }
 }
 
-/// The MPC with its cached plan Jacobians dropped before a step.
-///
-/// Workaround: plato-ilqg's warm start re-uses the plan's Jacobians and
-/// predicted next state at knot 0 without checking that the measured state
-/// equals the predicted one (`same_state = t == 0 || …` in
-/// `Ilqg::forward`), so with any disturbance the initial rollout starts from
-/// the stale prediction (measured here: 1–17 crashes per simulated minute
-/// instead of 0). Forgetting the cache restores the exact behaviour at the
-/// price of the re-use.
-#[inline]
-fn fresh(mpc: &mut QuadMpc) -> &mut QuadMpc {
-    mpc.forget_derivatives();
-    mpc
-}
-
 /// One adaptive-teacher MPC step: `π_λ` with the learner as an action prior
 /// on the first control (falls back to no prior if the learner's covariance
 /// is not positive definite).
@@ -1049,8 +1029,8 @@ fn adaptive_step(
     x: &State,
 ) -> MpcStep<12, 4> {
     match ActionPrior::new(learner.mean, learner.covariance) {
-        Ok(prior) => fresh(teacher).step(quad, cost, &prior, lambda, x),
-        Err(_) => fresh(teacher).step(quad, cost, &(), 0.0, x),
+        Ok(prior) => teacher.step(quad, cost, &prior, lambda, x),
+        Err(_) => teacher.step(quad, cost, &(), 0.0, x),
     }
 }
 
