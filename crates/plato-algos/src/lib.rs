@@ -130,4 +130,4 @@ pub use observation::Observer;
 pub use observer::{StepInfo, StepObserver};
 pub use record::{EvalReport, IterationRecord, mean_std};
 pub use schedule::BetaSchedule;
-pub use trainer::{Trainer, evaluate_policy, trace_evaluation_flight, train};
+pub use trainer::{Trainer, evaluate_policy, evaluation_world, trace_evaluation_flight, train};

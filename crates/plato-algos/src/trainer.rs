@@ -1060,6 +1060,23 @@ fn adaptive_first_knot(
     })
 }
 
+/// The world of evaluation flight `flight` of the policy at `iteration`
+/// (the scene [`trace_evaluation_flight`] flies through, built from the same
+/// derived seed), e.g. to draw that flight.
+///
+/// # Errors
+/// [`AlgoError`] if `config` is invalid.
+pub fn evaluation_world(
+    config: &TrainerConfig,
+    seed: u64,
+    iteration: usize,
+    flight: usize,
+) -> Result<Box<dyn Scene + Send + Sync>, AlgoError> {
+    config.validate()?;
+    let (world_seed, _) = eval_seeds(config, seed, iteration, flight);
+    build_world(&config.world, world_seed)
+}
+
 /// Seeds of evaluation flight `k` at `iteration`.
 fn eval_seeds(config: &TrainerConfig, seed: u64, iteration: usize, k: usize) -> (u64, u64) {
     let it = if config.evaluation.common_flights {

@@ -1,29 +1,17 @@
-//! A picture of one flight of a learned policy: the policy flies alone (mean
-//! action plus the configured control and observation noise) from a free
-//! start at the target height until it fails or reaches the cap, and the
-//! path is drawn from above over the obstacles with plato-world's
-//! [`plato_world::svg::top_down`].
-//!
-//! The flight uses the evaluation's failure rules (collision sphere against
-//! obstacles and ground, the flight envelope, non-finite state) but its own
-//! world and noise seeds (derived from the given seed), since `plato-algos`
-//! keeps its evaluation flight private; it illustrates a policy and does not
-//! enter any statistic. With velocity commands, the command is held
-//! constant at the middle of the forward range, sideways 0.
+//! A picture of one flight of a learned policy: evaluation flight `k` of
+//! [`plato_algos::evaluate_policy`] (same world, start, noise and failure
+//! rules, flown by [`plato_algos::trace_evaluation_flight`]), drawn from
+//! above over the obstacles with plato-world's [`plato_world::svg::top_down`].
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{SVector, UnitQuaternion, Vector3};
-use plato_algos::{Observer, TrainerConfig};
-use plato_dynamics::Dynamics;
-use plato_dynamics::quadrotor::{self, Quadrotor};
+use nalgebra::Vector3;
+use plato_algos::{TrainerConfig, evaluation_world, trace_evaluation_flight};
+use plato_dynamics::quadrotor;
 use plato_policy::{GaussianMlp, Policy};
-use plato_world::{Scene, WorldConfig, svg};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
+use plato_world::{Scene, svg};
 
-use crate::config::{Experiment, fnv1a64};
+use crate::config::Experiment;
 use crate::error::ExperimentError;
 use crate::records::write_atomic;
 use crate::runner::policy_path;
@@ -48,114 +36,40 @@ fn algo(e: impl std::fmt::Display) -> ExperimentError {
     }
 }
 
-/// Whether state `x` has failed (the evaluation's rules).
-fn failed(scene: &dyn Scene, x: &SVector<f64, 13>, config: &TrainerConfig) -> bool {
-    if x.iter().any(|v| !v.is_finite()) {
-        return true;
-    }
-    let p = quadrotor::position(x);
-    if p.z > config.envelope.max_height_m {
-        return true;
-    }
-    if (p.y - scene.track_point(p.x).y).abs() > config.envelope.max_lateral_m {
-        return true;
-    }
-    scene.collides(&p, config.cost.vehicle_radius_m)
-}
-
-/// Flies `policy` alone in the world of `config` (seeded with `world_seed`)
-/// for at most `max_time_s` seconds; returns the trace and the world.
+/// Flies evaluation flight `flight` of the policy at `iteration` (run seed
+/// `seed`) exactly as the evaluation does; returns the trace and its world.
 ///
 /// # Errors
-/// [`ExperimentError::Trainer`] if the configuration is invalid, the
-/// policy's observation length does not match, or no free start exists.
+/// [`ExperimentError::Trainer`] if the configuration is invalid or the
+/// policy's observation length does not match.
 pub fn fly(
     policy: &dyn Policy<4>,
     config: &TrainerConfig,
-    world_seed: u64,
-    noise_seed: u64,
-    max_time_s: f64,
+    seed: u64,
+    iteration: usize,
+    flight: usize,
 ) -> Result<(FlightTrace, Box<dyn Scene + Send + Sync>), ExperimentError> {
-    config.validate().map_err(algo)?;
-    let quad = Quadrotor::new(config.quadrotor).map_err(algo)?;
-    let command: Vec<f64> = match &config.commands {
-        Some(c) => vec![0.5 * (c.forward_min_m_s + c.forward_max_m_s), 0.0],
-        None => Vec::new(),
-    };
-    let observer = Observer::new(
-        &config.observation,
-        command.len(),
-        config.noise.proprioceptive,
-    )
-    .map_err(algo)?;
-    if policy.observation_dim() != observer.dim() {
-        return Err(algo(format!(
-            "policy reads {} values, the configuration observes {}",
-            policy.observation_dim(),
-            observer.dim()
-        )));
-    }
-    let mut world = config.world;
-    match &mut world {
-        WorldConfig::Forest(c) => c.seed = world_seed,
-        WorldConfig::Canyon(c) => c.seed = world_seed,
-        WorldConfig::Switching(c) => c.seed = world_seed,
-    }
-    let mut scene = world.build().map_err(algo)?;
-    let h = config.cost.target_height_m;
-    let clearance = config.reset.clearance_m.min(h * 0.999);
-    let start = (0..50)
-        .find_map(|k| scene.free_position(k as f64, h, clearance))
-        .ok_or_else(|| algo("no free start position within 50 m of x = 0"))?;
-    let v0 = if command.len() == 2 {
-        Vector3::new(command[0], command[1], 0.0)
-    } else {
-        config.cost.target_velocity(scene.as_ref(), &start)
-    };
-    let mut x =
-        quadrotor::state_from_parts(&start, &UnitQuaternion::identity(), &v0, &Vector3::zeros());
-    let mut rng = ChaCha8Rng::seed_from_u64(noise_seed);
-    let dt = quad.dt();
-    let cap = ((max_time_s.max(dt) / dt).round() as usize).clamp(1, 10_000_000);
-    let mut obs = vec![0.0; observer.dim()];
-    let mut positions = vec![start];
-    let sigma = config.noise.control_rad_s;
-    let mut steps = 0;
-    let mut has_failed = false;
-    for _ in 0..cap {
-        let p = quadrotor::position(&x);
-        scene.advance(&p);
-        observer
-            .build(scene.as_ref(), &x, &command, &mut rng, &mut obs)
-            .map_err(algo)?;
-        let Ok(action) = policy.act(&obs) else {
-            has_failed = true;
-            break;
-        };
-        let noise = SVector::<f64, 4>::from_fn(|_, _| {
-            let z: f64 = StandardNormal.sample(&mut rng);
-            z * sigma
-        });
-        let u = quad.clamp_control(&(action.mean + noise));
-        let next = quad.step(&x, &u);
-        steps += 1;
-        if failed(scene.as_ref(), &next, config) {
-            let q = quadrotor::position(&next);
-            if q.iter().all(|v| v.is_finite()) {
-                positions.push(q);
+    let mut positions = Vec::new();
+    let mut last = None;
+    let (flight_time_s, distance_m) =
+        trace_evaluation_flight(policy, config, seed, iteration, flight, &mut |x| {
+            let p = quadrotor::position(x);
+            if p.iter().all(|v| v.is_finite()) {
+                positions.push(p);
             }
-            has_failed = true;
-            break;
-        }
-        x = next;
-        positions.push(quadrotor::position(&x));
-    }
-    let distance_m = positions.last().map_or(0.0, |p| p.x - start.x);
+            last = Some(*x);
+        })
+        .map_err(algo)?;
+    let scene = evaluation_world(config, seed, iteration, flight).map_err(algo)?;
+    let cap = config.evaluation.max_flight_time_s;
+    let dt = config.quadrotor.dt;
+    let failed = flight_time_s + 0.5 * dt < cap
+        || last.is_some_and(|x| x.iter().any(|v: &f64| !v.is_finite()));
     Ok((
         FlightTrace {
             positions,
-            failed: has_failed,
-            flight_time_s: steps as f64 * dt,
+            failed,
+            flight_time_s,
             distance_m,
         },
         scene,
@@ -190,8 +104,8 @@ pub fn flight_svg(scene: &dyn Scene, trace: &FlightTrace) -> String {
 
 /// Flies the saved final policy of `label` and `seed` (from
 /// `<out>/policies/`, written by the runner) and writes its picture to
-/// `path`; returns the trace. The flight is capped at the experiment's
-/// evaluation cap.
+/// `path`; returns the trace. It is evaluation flight 0 of the final
+/// iteration, capped at the experiment's evaluation cap.
 ///
 /// # Errors
 /// [`ExperimentError::Invalid`] if there is no such method;
@@ -209,14 +123,8 @@ pub fn write_flight_picture(
     })?;
     let file: PathBuf = policy_path(&experiment.output, label, seed);
     let policy = GaussianMlp::<4>::load(&file).map_err(|e| ExperimentError::io(&file, e))?;
-    let tag = fnv1a64(format!("flight-picture/{label}/{seed}").as_bytes());
-    let (trace, scene) = fly(
-        &policy,
-        &arm.trainer,
-        tag,
-        tag ^ 0x5EED,
-        experiment.config.evaluation.max_flight_time_s,
-    )?;
+    let iteration = experiment.iterations().saturating_sub(1);
+    let (trace, scene) = fly(&policy, &arm.trainer, seed, iteration, 0)?;
     write_atomic(path, &flight_svg(scene.as_ref(), &trace))?;
     Ok(trace)
 }
