@@ -91,7 +91,7 @@
 //! checker used to test it. Each RK4 stage costs one 10 × 10 stage Jacobian
 //! (minus its structural zeros) times 13 sensitivity directions, about 1,070
 //! multiply-adds on fixed-size arrays, with no allocation: about 1.2 µs per
-//! call in total on the reference machine (see `docs/bench-dynamics.md`).
+//! call in total on the reference machine (see `docs/BENCHMARKS.md`).
 
 use nalgebra::{Matrix3x4, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
