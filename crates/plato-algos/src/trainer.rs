@@ -1124,23 +1124,7 @@ pub fn evaluate_policy<P: Policy<4> + Sync + ?Sized>(
     seed: u64,
     iteration: usize,
 ) -> Result<EvalReport, AlgoError> {
-    config.validate()?;
-    let quad = Quadrotor::new(config.quadrotor)
-        .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
-    let command_dim = if config.commands.is_some() { 2 } else { 0 };
-    let observer = if config.evaluation.noise {
-        Observer::new(
-            &config.observation,
-            command_dim,
-            config.noise.proprioceptive,
-        )?
-    } else {
-        Observer::new(
-            &noiseless(&config.observation),
-            command_dim,
-            plato_world::ProprioceptiveNoise::default(),
-        )?
-    };
+    let (quad, observer) = evaluation_setup(config)?;
     if policy.observation_dim() != observer.dim() {
         return Err(AlgoError::config(
             "policy.observation_dim()",
@@ -1179,21 +1163,9 @@ pub fn evaluate_policy<P: Policy<4> + Sync + ?Sized>(
     ))
 }
 
-/// Flies evaluation flight `flight` of [`evaluate_policy`] (same world,
-/// start and noise) and calls `on_state` with the state before every step
-/// and with the final state. Returns (flight time in s, distance along +x in m).
-/// Useful for pictures and debugging of single flights.
-///
-/// # Errors
-/// As [`evaluate_policy`].
-pub fn trace_evaluation_flight<P: Policy<4> + ?Sized>(
-    policy: &P,
-    config: &TrainerConfig,
-    seed: u64,
-    iteration: usize,
-    flight: usize,
-    on_state: &mut dyn FnMut(&State),
-) -> Result<(f64, f64), AlgoError> {
+/// The vehicle and the observer of an evaluation flight (validates `config`;
+/// the sensor's own noise is off unless `config.evaluation.noise`).
+fn evaluation_setup(config: &TrainerConfig) -> Result<(Quadrotor, Observer), AlgoError> {
     config.validate()?;
     let quad = Quadrotor::new(config.quadrotor)
         .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
@@ -1211,6 +1183,25 @@ pub fn trace_evaluation_flight<P: Policy<4> + ?Sized>(
             plato_world::ProprioceptiveNoise::default(),
         )?
     };
+    Ok((quad, observer))
+}
+
+/// Flies evaluation flight `flight` of [`evaluate_policy`] (same world,
+/// start and noise) and calls `on_state` with the state before every step
+/// and with the final state. Returns (flight time in s, distance along +x in m).
+/// Useful for pictures and debugging of single flights.
+///
+/// # Errors
+/// As [`evaluate_policy`].
+pub fn trace_evaluation_flight<P: Policy<4> + ?Sized>(
+    policy: &P,
+    config: &TrainerConfig,
+    seed: u64,
+    iteration: usize,
+    flight: usize,
+    on_state: &mut dyn FnMut(&State),
+) -> Result<(f64, f64), AlgoError> {
+    let (quad, observer) = evaluation_setup(config)?;
     let cap_steps = ((config.evaluation.max_flight_time_s / quad.dt()).round() as usize).max(1);
     let (world_seed, noise_seed) = eval_seeds(config, seed, iteration, flight);
     fly_policy(
