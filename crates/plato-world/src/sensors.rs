@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{WorldError, check_non_negative, check_range};
-use crate::scene::Scene;
+use crate::scene::{RayHit, Scene};
 
 /// A sensor that writes `dim()` values per reading.
 ///
@@ -165,27 +165,22 @@ impl Sensor for Laser {
         out: &mut [f64],
     ) {
         let range = self.config.range;
-        let mut world = [Vector3::zeros(); RAY_CHUNK];
-        let mut hits = [None; RAY_CHUNK];
-        for (dirs, outs) in self
-            .directions
-            .chunks(RAY_CHUNK)
-            .zip(out.chunks_mut(RAY_CHUNK))
-        {
-            let n = dirs.len().min(outs.len());
-            for (w, d) in world.iter_mut().zip(&dirs[..n]) {
-                *w = orientation * d;
-            }
-            scene.cast_rays(position, &world[..n], range, &mut hits[..n]);
-            for (o, h) in outs.iter_mut().zip(&hits[..n]) {
-                let r = h.map_or(range, |h| h.distance) + gaussian(rng, self.config.noise_sigma);
-                *o = if r.is_finite() {
+        cast_fan(
+            scene,
+            position,
+            orientation,
+            &self.directions,
+            range,
+            out,
+            &mut |hit, _| {
+                let r = hit.map_or(range, |h| h.distance) + gaussian(rng, self.config.noise_sigma);
+                if r.is_finite() {
                     r.clamp(0.0, range)
                 } else {
                     range
-                };
-            }
-        }
+                }
+            },
+        );
     }
 }
 
@@ -398,23 +393,18 @@ impl Sensor for Camera {
         out: &mut [f64],
     ) {
         let c = &self.config;
-        let mut world = [Vector3::zeros(); RAY_CHUNK];
-        let mut hits = [None; RAY_CHUNK];
-        for (dirs, outs) in self
-            .directions
-            .chunks(RAY_CHUNK)
-            .zip(out.chunks_mut(RAY_CHUNK))
-        {
-            let n = dirs.len().min(outs.len());
-            for (w, d) in world.iter_mut().zip(&dirs[..n]) {
-                *w = orientation * d;
-            }
-            scene.cast_rays(position, &world[..n], c.range, &mut hits[..n]);
-            for ((o, h), w) in outs.iter_mut().zip(&hits[..n]).zip(&world[..n]) {
-                let v = match h {
+        cast_fan(
+            scene,
+            position,
+            orientation,
+            &self.directions,
+            c.range,
+            out,
+            &mut |hit, w| {
+                let v = match hit {
                     Some(hit) => {
                         // Ground hits have normal +z at z = 0.
-                        let p = position + *w * hit.distance;
+                        let p = position + w * hit.distance;
                         let ground = hit.normal.z > 0.999_999 && p.z.abs() < 1e-6;
                         let albedo = if ground {
                             c.ground_albedo
@@ -426,12 +416,39 @@ impl Sensor for Camera {
                     None => c.sky,
                 };
                 let v = v + gaussian(rng, c.noise_sigma);
-                *o = if v.is_finite() {
+                if v.is_finite() {
                     v.clamp(0.0, 1.0)
                 } else {
                     c.sky
-                };
-            }
+                }
+            },
+        );
+    }
+}
+
+/// Casts the body-frame ray fan `directions` (rotated into the world by
+/// `orientation`) from `position` in batches of `RAY_CHUNK` (stack buffers,
+/// no allocation) and writes `reading(hit, world_direction)` of ray `i`
+/// into `out[i]`.
+fn cast_fan(
+    scene: &dyn Scene,
+    position: &Vector3<f64>,
+    orientation: &UnitQuaternion<f64>,
+    directions: &[Vector3<f64>],
+    range: f64,
+    out: &mut [f64],
+    reading: &mut dyn FnMut(Option<&RayHit>, &Vector3<f64>) -> f64,
+) {
+    let mut world = [Vector3::zeros(); RAY_CHUNK];
+    let mut hits = [None; RAY_CHUNK];
+    for (dirs, outs) in directions.chunks(RAY_CHUNK).zip(out.chunks_mut(RAY_CHUNK)) {
+        let n = dirs.len().min(outs.len());
+        for (w, d) in world.iter_mut().zip(&dirs[..n]) {
+            *w = orientation * d;
+        }
+        scene.cast_rays(position, &world[..n], range, &mut hits[..n]);
+        for ((o, h), w) in outs.iter_mut().zip(&hits[..n]).zip(&world[..n]) {
+            *o = reading(h.as_ref(), w);
         }
     }
 }
