@@ -30,7 +30,7 @@ use nalgebra::{SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Dynamics;
-use crate::error::DynamicsError;
+use crate::error::{DynamicsError, check_dt, check_sign};
 use crate::rk4;
 
 /// Parameters of [`CartPole`]. [`Default`]: 1 kg cart, 0.1 kg pole mass on a
@@ -68,35 +68,13 @@ impl Default for CartPoleParams {
 impl CartPoleParams {
     /// Check every field against its documented range.
     pub fn validate(&self) -> Result<(), DynamicsError> {
-        let check = |field: &'static str, value: f64, strict: bool| {
-            let ok = value.is_finite() && if strict { value > 0.0 } else { value >= 0.0 };
-            if ok {
-                Ok(())
-            } else {
-                Err(DynamicsError::InvalidParameter {
-                    field,
-                    value,
-                    allowed: if strict {
-                        "finite and > 0"
-                    } else {
-                        "finite and >= 0"
-                    },
-                })
-            }
-        };
+        let check = check_sign;
         check("cart_mass", self.cart_mass, true)?;
         check("pole_mass", self.pole_mass, true)?;
         check("pole_length", self.pole_length, true)?;
         check("gravity", self.gravity, false)?;
         check("max_force", self.max_force, true)?;
-        if !(self.dt > 0.0 && self.dt <= 1.0) {
-            return Err(DynamicsError::InvalidParameter {
-                field: "dt",
-                value: self.dt,
-                allowed: "in (0, 1] seconds",
-            });
-        }
-        Ok(())
+        check_dt(self.dt)
     }
 }
 

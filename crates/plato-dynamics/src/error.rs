@@ -20,3 +20,38 @@ pub enum DynamicsError {
         reason: &'static str,
     },
 }
+
+/// Checks that `value` is finite and positive (`strict`) or non-negative.
+pub(crate) fn check_sign(
+    field: &'static str,
+    value: f64,
+    strict: bool,
+) -> Result<(), DynamicsError> {
+    let ok = value.is_finite() && if strict { value > 0.0 } else { value >= 0.0 };
+    if ok {
+        Ok(())
+    } else {
+        Err(DynamicsError::InvalidParameter {
+            field,
+            value,
+            allowed: if strict {
+                "finite and > 0"
+            } else {
+                "finite and >= 0"
+            },
+        })
+    }
+}
+
+/// Checks a control period: in (0, 1] seconds.
+pub(crate) fn check_dt(dt: f64) -> Result<(), DynamicsError> {
+    if dt > 0.0 && dt <= 1.0 {
+        Ok(())
+    } else {
+        Err(DynamicsError::InvalidParameter {
+            field: "dt",
+            value: dt,
+            allowed: "in (0, 1] seconds",
+        })
+    }
+}

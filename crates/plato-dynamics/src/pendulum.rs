@@ -20,7 +20,7 @@ use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Dynamics;
-use crate::error::DynamicsError;
+use crate::error::{DynamicsError, check_dt, check_sign};
 use crate::rk4;
 
 /// Parameters of [`Pendulum`]. [`Default`]: 1 kg point mass on a 1 m
@@ -59,35 +59,13 @@ impl Default for PendulumParams {
 impl PendulumParams {
     /// Check every field against its documented range.
     pub fn validate(&self) -> Result<(), DynamicsError> {
-        let check = |field: &'static str, value: f64, strict: bool| {
-            let ok = value.is_finite() && if strict { value > 0.0 } else { value >= 0.0 };
-            if ok {
-                Ok(())
-            } else {
-                Err(DynamicsError::InvalidParameter {
-                    field,
-                    value,
-                    allowed: if strict {
-                        "finite and > 0"
-                    } else {
-                        "finite and >= 0"
-                    },
-                })
-            }
-        };
+        let check = check_sign;
         check("mass", self.mass, true)?;
         check("length", self.length, true)?;
         check("gravity", self.gravity, false)?;
         check("damping", self.damping, false)?;
         check("max_torque", self.max_torque, true)?;
-        if !(self.dt > 0.0 && self.dt <= 1.0) {
-            return Err(DynamicsError::InvalidParameter {
-                field: "dt",
-                value: self.dt,
-                allowed: "in (0, 1] seconds",
-            });
-        }
-        Ok(())
+        check_dt(self.dt)
     }
 }
 
