@@ -77,12 +77,13 @@ exps = [
 for name, world, sensor, desc, kw in exps:
     qm = methods_quick()
     if name == "forest_camera":
-        qm = [dict(kind="plato", **{"lambda": 10.0}), dict(kind="dagger", schedule="one_zero"), dict(kind="supervised")]
+        # lambda = 20: scan of PLATO lambda in {10, 20, 30, 50} on this preset (docs/RESULTS.md).
+        qm = [dict(kind="plato", **{"lambda": 20.0}), dict(kind="dagger", schedule="one_zero"), dict(kind="supervised")]
         write(name, "quick", world, sensor, desc.replace("supervised, DAgger and coaching (4 schedules each)", "DAgger (1-0) vs supervised learning"), qm,
               iterations=5, flight=30, seeds=4, flights=8, cap=30, header="The main example (examples/forest_camera.rs): sized to finish in about a minute on 2 cores.")
     else:
         write(name, "quick", world, sensor, desc, qm, **Q, **kw)
-    write(name, "paper", world, sensor, desc, methods_full(), **P, **kw)
+    write(name, "paper", world, sensor, desc, methods_full(20.0 if name == "forest_camera" else 10.0), **P, **kw)
 
 # Switching: canyon for the first half of training, then forest, then canyon again.
 sw_desc = "Paper Fig. 3c: canyon, then forest, then canyon in one reset-free training flight (5x20 camera). Evaluation flights start at the track's start (in the first canyon section)."

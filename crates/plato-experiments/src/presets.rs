@@ -27,7 +27,10 @@
 //! on the forest with the camera over λ ∈ {1, 10, 100, 1000, 10000}: λ = 1
 //! behaves like supervised learning, λ ≥ 100 starts to crash during
 //! training like DAgger; the paper's rule is to raise λ until the
-//! teacher's cost rises), the evaluation cap, the noise levels (control 5
+//! teacher's cost rises), except `forest_camera`, which uses λ = 20 (a scan
+//! over λ ∈ {10, 20, 30, 50} on its quick preset: λ = 20 reaches DAgger
+//! 1-0's MTTF within its interval with under one training crash per
+//! iteration; see docs/RESULTS.md), the evaluation cap, the noise levels (control 5
 //! rad/s, quaternion 0.01, velocities 0.05, laser 0.05 m, camera 0.01), and
 //! the switching world's section lengths: at paper scale the canyon lasts
 //! the first 5 iterations (1200 m at 2 m/s), then 3 iterations of forest
