@@ -4,6 +4,18 @@
 //! Robotics projects that need only one piece depend on that crate directly
 //! (`plato-dynamics`, `plato-ilqg`, `plato-world`, `plato-policy`,
 //! `plato-algos`, `plato-experiments`).
+//!
+//! ```
+//! use plato::dynamics::{Dynamics, Quadrotor};
+//! use plato::dynamics::quadrotor::{position, state_at_rest};
+//! use nalgebra::Vector3;
+//!
+//! // Hover speeds hold a level Hummingbird in place for one control period.
+//! let quad = Quadrotor::hummingbird();
+//! let x0 = state_at_rest(&Vector3::new(0.0, 0.0, 1.0));
+//! let x1 = quad.step(&x0, &quad.hover_control());
+//! assert!((position(&x1) - position(&x0)).norm() < 1e-9);
+//! ```
 #![warn(missing_docs)]
 
 pub use plato_algos as algos;
