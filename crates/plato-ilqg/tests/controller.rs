@@ -138,16 +138,7 @@ fn indefinite_quu_raises_regularisation_or_fails_with_an_error() {
 
 #[test]
 fn state_regularisation_reaches_the_same_swing_up() {
-    let p = Pendulum::new(PendulumParams::default()).unwrap();
-    let cost = QuadraticCost::diagonal(
-        p.clone(),
-        Pendulum::upright(),
-        SVector::zeros(),
-        Vector2::new(0.1, 0.01),
-        SVector::<f64, 1>::new(0.01),
-        Vector2::new(100.0, 10.0),
-    )
-    .unwrap();
+    let (p, cost) = pendulum_swing_up();
     let mut costs = Vec::new();
     for kind in [RegularisationKind::Control, RegularisationKind::State] {
         let cfg = IlqgConfig {
@@ -177,16 +168,7 @@ fn state_regularisation_reaches_the_same_swing_up() {
 
 #[test]
 fn time_budget_stops_the_solve() {
-    let p = Pendulum::new(PendulumParams::default()).unwrap();
-    let cost = QuadraticCost::diagonal(
-        p.clone(),
-        Pendulum::upright(),
-        SVector::zeros(),
-        Vector2::new(0.1, 0.01),
-        SVector::<f64, 1>::new(0.01),
-        Vector2::new(100.0, 10.0),
-    )
-    .unwrap();
+    let (p, cost) = pendulum_swing_up();
     let cfg = IlqgConfig {
         time_budget: Some(1e-9),
         ..Default::default()
@@ -198,4 +180,19 @@ fn time_budget_stops_the_solve() {
     assert_eq!(sol.stats.termination, Termination::TimeBudget);
     assert_eq!(sol.stats.iterations, 1);
     assert!(!sol.stats.converged);
+}
+
+/// The pendulum and a swing-up cost (hanging → upright).
+fn pendulum_swing_up() -> (Pendulum, QuadraticCost<Pendulum, 2, 2, 1>) {
+    let p = Pendulum::new(PendulumParams::default()).unwrap();
+    let cost = QuadraticCost::diagonal(
+        p.clone(),
+        Pendulum::upright(),
+        SVector::zeros(),
+        Vector2::new(0.1, 0.01),
+        SVector::<f64, 1>::new(0.01),
+        Vector2::new(100.0, 10.0),
+    )
+    .unwrap();
+    (p, cost)
 }

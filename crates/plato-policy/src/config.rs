@@ -237,3 +237,23 @@ impl TrainConfig {
         Ok(())
     }
 }
+
+/// Checks the dimensions shared by models and datasets: an observation
+/// dimension in `1..=MAX_OBSERVATION_DIM` and at least one control.
+pub(crate) fn check_dimensions<const NU: usize>(observation_dim: usize) -> Result<(), PolicyError> {
+    if observation_dim == 0 || observation_dim > MAX_OBSERVATION_DIM {
+        return Err(PolicyError::InvalidConfig {
+            field: "observation_dim".into(),
+            value: observation_dim.to_string(),
+            expected: "a dimension in 1..=1048576",
+        });
+    }
+    if NU == 0 {
+        return Err(PolicyError::InvalidConfig {
+            field: "NU".into(),
+            value: "0".into(),
+            expected: "at least one control",
+        });
+    }
+    Ok(())
+}

@@ -54,20 +54,7 @@ impl<const NU: usize> Dataset<NU> {
     /// # Errors
     /// As [`new`](Self::new).
     pub fn with_capacity(observation_dim: usize, capacity: usize) -> Result<Self, PolicyError> {
-        if observation_dim == 0 || observation_dim > crate::config::MAX_OBSERVATION_DIM {
-            return Err(PolicyError::InvalidConfig {
-                field: "observation_dim".into(),
-                value: observation_dim.to_string(),
-                expected: "a dimension in 1..=1048576",
-            });
-        }
-        if NU == 0 {
-            return Err(PolicyError::InvalidConfig {
-                field: "NU".into(),
-                value: "0".into(),
-                expected: "at least one control",
-            });
-        }
+        crate::config::check_dimensions::<NU>(observation_dim)?;
         let mut d = Self {
             observation_dim,
             observations: Vec::new(),

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::batch::BatchWork;
-use crate::config::{Activation, MAX_OBSERVATION_DIM, MlpConfig};
+use crate::config::{Activation, MlpConfig};
 use crate::{Dataset, GaussianAction, Policy, PolicyError};
 
 /// A standard deviation at or below `ZERO_STD_RELATIVE · max(1, |mean|)` is
@@ -140,20 +140,7 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// `NU` is 0, or `config` fails [`MlpConfig::validate`].
     pub fn new(observation_dim: usize, config: MlpConfig) -> Result<Self, PolicyError> {
         config.validate()?;
-        if observation_dim == 0 || observation_dim > MAX_OBSERVATION_DIM {
-            return Err(PolicyError::InvalidConfig {
-                field: "observation_dim".into(),
-                value: observation_dim.to_string(),
-                expected: "a dimension in 1..=1048576",
-            });
-        }
-        if NU == 0 {
-            return Err(PolicyError::InvalidConfig {
-                field: "NU".into(),
-                value: "0".into(),
-                expected: "at least one control",
-            });
-        }
+        crate::config::check_dimensions::<NU>(observation_dim)?;
         let mut sizes = Vec::with_capacity(config.hidden.len() + 2);
         sizes.push(observation_dim);
         sizes.extend_from_slice(&config.hidden);
