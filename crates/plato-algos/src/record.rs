@@ -65,7 +65,7 @@ pub fn mean_std(xs: &[f64]) -> (f64, f64) {
 /// (supervised) data, as in the paper's plots whose first point is the
 /// policy trained at the first iteration.
 ///
-/// Every field except `wall_time_s` is a deterministic function of
+/// Every field except the `wall_` ones is a deterministic function of
 /// (configuration, method, seed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -112,6 +112,38 @@ pub struct IterationRecord {
     /// Final training loss reported by the policy fit (weighted Euclidean).
     pub training_loss: f64,
     /// Wall-clock time of the iteration (training flight, fit, evaluation),
-    /// in seconds. Not reproducible.
+    /// in seconds. Not reproducible, like every `wall_` field.
     pub wall_time_s: f64,
+    /// Part of `wall_time_s` spent in the teacher's MPC solves (`π_λ`, or
+    /// MPC-GPS's augmented MPC), in seconds.
+    #[serde(default)]
+    pub wall_teacher_mpc_s: f64,
+    /// Part of `wall_time_s` spent in the label solves (`π*`: the expert MPC
+    /// or the KL-free label iLQG), in seconds.
+    #[serde(default)]
+    pub wall_label_mpc_s: f64,
+    /// Part of `wall_time_s` spent fitting the learner, in seconds.
+    #[serde(default)]
+    pub wall_fit_s: f64,
+    /// Part of `wall_time_s` spent in the evaluation flights, in seconds.
+    #[serde(default)]
+    pub wall_eval_s: f64,
+    /// The rest of `wall_time_s` (sensing, learner queries, simulation,
+    /// bookkeeping), in seconds.
+    #[serde(default)]
+    pub wall_other_s: f64,
+}
+
+impl IterationRecord {
+    /// Sets every wall-clock field (`wall_time_s` and the `wall_` phase
+    /// split) to zero: what is left is reproducible from (configuration,
+    /// method, seed), so two runs can be compared with `==`.
+    pub fn clear_wall_times(&mut self) {
+        self.wall_time_s = 0.0;
+        self.wall_teacher_mpc_s = 0.0;
+        self.wall_label_mpc_s = 0.0;
+        self.wall_fit_s = 0.0;
+        self.wall_eval_s = 0.0;
+        self.wall_other_s = 0.0;
+    }
 }

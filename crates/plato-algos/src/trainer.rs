@@ -215,6 +215,18 @@ struct Tally {
     kl_sum: f64,
     kl_count: usize,
     failures: usize,
+    /// Seconds in the teacher's (adaptive / augmented) MPC solves.
+    teacher_s: f64,
+    /// Seconds in the label solves.
+    label_s: f64,
+}
+
+/// Runs `f` and adds its wall-clock duration to `acc` (seconds).
+fn timed<T>(acc: &mut f64, f: impl FnOnce() -> T) -> T {
+    let t0 = Instant::now();
+    let out = f();
+    *acc += t0.elapsed().as_secs_f64();
+    out
 }
 
 /// The training flight (reset-free) or the current episode (MPC-GPS).
@@ -570,9 +582,14 @@ impl Trainer {
         let mut tally = c.tally;
         tally.failures = self.expert.failures() + self.teacher.failures() + self.label_failures
             - c.failures_before;
+        let fit_started = Instant::now();
         let loss = self.fit(i)?;
+        let wall_fit_s = fit_started.elapsed().as_secs_f64();
+        let eval_started = Instant::now();
         let eval = evaluate_policy(&self.policy, &self.config, self.seed, i)?;
+        let wall_eval_s = eval_started.elapsed().as_secs_f64();
         self.iteration += 1;
+        let wall_time_s = c.started.elapsed().as_secs_f64();
         let n = tally.steps.max(1) as f64;
         Ok(IterationRecord {
             method: self.method.name(),
@@ -596,7 +613,17 @@ impl Trainer {
             },
             mpc_failures: tally.failures,
             training_loss: loss,
-            wall_time_s: c.started.elapsed().as_secs_f64(),
+            wall_time_s,
+            wall_teacher_mpc_s: tally.teacher_s,
+            wall_label_mpc_s: tally.label_s,
+            wall_fit_s,
+            wall_eval_s,
+            wall_other_s: (wall_time_s
+                - tally.teacher_s
+                - tally.label_s
+                - wall_fit_s
+                - wall_eval_s)
+                .max(0.0),
         })
     }
 
@@ -800,12 +827,16 @@ impl Trainer {
         let mut kl = None;
         match method {
             Method::Supervised | Method::Dagger { .. } => {
-                let e = expert.step(quad, &cost, &(), 0.0, &x);
+                let e = timed(&mut tally.label_s, || {
+                    expert.step(quad, &cost, &(), 0.0, &x)
+                });
                 label_ok = e.recovery != Some(Recovery::Nominal);
                 expert_g = Some((&e).into());
             }
             Method::DaggerCoaching { .. } => {
-                let e = expert.step(quad, &cost, &(), 0.0, &x);
+                let e = timed(&mut tally.label_s, || {
+                    expert.step(quad, &cost, &(), 0.0, &x)
+                });
                 let eg: Gauss = (&e).into();
                 expert_g = Some(eg);
                 label_ok = e.recovery != Some(Recovery::Nominal);
@@ -816,7 +847,9 @@ impl Trainer {
                     let a = match closed {
                         Some(a) => a,
                         None => {
-                            let a = adaptive_step(teacher, quad, &cost, &l, lambda, &x);
+                            let a = timed(&mut tally.teacher_s, || {
+                                adaptive_step(teacher, quad, &cost, &l, lambda, &x)
+                            });
                             label_ok = a.recovery != Some(Recovery::Nominal);
                             (&a).into()
                         }
@@ -826,7 +859,9 @@ impl Trainer {
                 }
             }
             Method::Plato { .. } if first_knot && uses_prior => {
-                let e = expert.step(quad, &cost, &(), 0.0, &x);
+                let e = timed(&mut tally.label_s, || {
+                    expert.step(quad, &cost, &(), 0.0, &x)
+                });
                 let eg: Gauss = (&e).into();
                 label_ok = e.recovery != Some(Recovery::Nominal);
                 expert_g = Some(eg);
@@ -846,12 +881,16 @@ impl Trainer {
             }
             Method::Plato { .. } => {
                 if let (true, Some(l)) = (uses_prior, learner) {
-                    let a = adaptive_step(teacher, quad, &cost, &l, lambda, &x);
+                    let a = timed(&mut tally.teacher_s, || {
+                        adaptive_step(teacher, quad, &cost, &l, lambda, &x)
+                    });
                     kl = Some(gaussian_kl(&a.mean, &a.covariance, &l.mean, &l.covariance));
                     adaptive_g = Some((&a).into());
                     let label = if config.teacher.label_from_teacher_plan {
                         let plan = teacher.planned_controls();
-                        match label_solver.solve(quad, &cost, &(), 0.0, &x, Some(plan)) {
+                        match timed(&mut tally.label_s, || {
+                            label_solver.solve(quad, &cost, &(), 0.0, &x, Some(plan))
+                        }) {
                             Ok(sol)
                                 if sol.controls[0].iter().all(|v| v.is_finite())
                                     && sol.covariances[0].iter().all(|v| v.is_finite()) =>
@@ -876,13 +915,17 @@ impl Trainer {
                                 // Its warm start is stale: solve cold.
                                 expert.reset();
                             }
-                            let e = expert.step(quad, &cost, &(), 0.0, &x);
+                            let e = timed(&mut tally.label_s, || {
+                                expert.step(quad, &cost, &(), 0.0, &x)
+                            });
                             label_ok = e.recovery != Some(Recovery::Nominal);
                             (&e).into()
                         }
                     });
                 } else {
-                    let e = expert.step(quad, &cost, &(), 0.0, &x);
+                    let e = timed(&mut tally.label_s, || {
+                        expert.step(quad, &cost, &(), 0.0, &x)
+                    });
                     label_ok = e.recovery != Some(Recovery::Nominal);
                     expert_g = Some((&e).into());
                 }
@@ -890,7 +933,9 @@ impl Trainer {
             Method::MpcGps { .. } => {
                 if let Some((prior, t, lam)) = gps {
                     let view = Offset { prior, offset: t };
-                    let a = teacher.step(quad, &cost, &view, lam, &x);
+                    let a = timed(&mut tally.teacher_s, || {
+                        teacher.step(quad, &cost, &view, lam, &x)
+                    });
                     label_ok = a.recovery != Some(Recovery::Nominal);
                     if let Some(term) = view.term(0) {
                         let pm = term.mean_at(quad, &x);
@@ -898,7 +943,9 @@ impl Trainer {
                     }
                     adaptive_g = Some((&a).into());
                 } else {
-                    let e = teacher.step(quad, &cost, &(), 0.0, &x);
+                    let e = timed(&mut tally.teacher_s, || {
+                        teacher.step(quad, &cost, &(), 0.0, &x)
+                    });
                     label_ok = e.recovery != Some(Recovery::Nominal);
                     expert_g = Some((&e).into());
                 }

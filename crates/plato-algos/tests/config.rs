@@ -259,6 +259,11 @@ fn records_round_trip_through_json() {
         mpc_failures: 0,
         training_loss: 0.125,
         wall_time_s: 1.5,
+        wall_teacher_mpc_s: 0.0,
+        wall_label_mpc_s: 0.0,
+        wall_fit_s: 0.0,
+        wall_eval_s: 0.0,
+        wall_other_s: 0.0,
     };
     let back: IterationRecord = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
     assert_eq!(back, r);

@@ -70,7 +70,7 @@ fn run(config: TrainerConfig, method: Method, seed: u64) -> (Vec<IterationRecord
 /// Records without the wall-clock time (the only non-reproducible field).
 fn comparable(mut r: Vec<IterationRecord>) -> Vec<IterationRecord> {
     for x in &mut r {
-        x.wall_time_s = 0.0;
+        x.clear_wall_times();
     }
     r
 }

@@ -4,7 +4,7 @@
 //!
 //! A record's `method` field holds the method's *label* in the experiment
 //! (see [`MethodSpec::label`](crate::MethodSpec::label)); `(method, seed,
-//! iteration)` identifies it. Every field except `wall_time_s` is a
+//! iteration)` identifies it. Every field except the `wall_` ones is a
 //! deterministic function of the configuration, the method and the seed.
 //!
 //! CSV columns are the record's fields in declaration order; the per-flight
@@ -68,6 +68,11 @@ pub fn csv_header() -> String {
         "mpc_failures",
         "training_loss",
         "wall_time_s",
+        "wall_teacher_mpc_s",
+        "wall_label_mpc_s",
+        "wall_fit_s",
+        "wall_eval_s",
+        "wall_other_s",
     ]
     .join(",")
 }
@@ -92,7 +97,7 @@ fn csv_list(xs: &[f64]) -> String {
 /// One CSV line (without line break) for `r`.
 pub fn csv_line(r: &IterationRecord) -> String {
     format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         csv_text(&r.method),
         r.seed,
         r.iteration,
@@ -111,6 +116,11 @@ pub fn csv_line(r: &IterationRecord) -> String {
         r.mpc_failures,
         r.training_loss,
         r.wall_time_s,
+        r.wall_teacher_mpc_s,
+        r.wall_label_mpc_s,
+        r.wall_fit_s,
+        r.wall_eval_s,
+        r.wall_other_s,
     )
 }
 

@@ -200,11 +200,12 @@ impl JobExecutor for TrainerExecutor {
     }
 }
 
-/// Whether two records agree in every field except `wall_time_s`.
+/// Whether two records agree in every field except the `wall_` ones.
 pub fn same_result(a: &IterationRecord, b: &IterationRecord) -> bool {
-    let mut b = b.clone();
-    b.wall_time_s = a.wall_time_s;
-    *a == b
+    let (mut a, mut b) = (a.clone(), b.clone());
+    a.clear_wall_times();
+    b.clear_wall_times();
+    a == b
 }
 
 /// Sorts records canonically for `experiment`: methods in file order, seeds

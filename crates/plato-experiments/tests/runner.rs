@@ -38,7 +38,7 @@ fn normalised_jsonl(dir: &Path) -> Vec<String> {
     read.records
         .into_iter()
         .map(|mut r| {
-            r.wall_time_s = 0.0;
+            r.clear_wall_times();
             serde_json::to_string(&r).expect("serialises")
         })
         .collect()
@@ -207,6 +207,11 @@ impl plato_experiments::JobExecutor for Synthetic {
                 mpc_failures: 0,
                 training_loss: 0.0,
                 wall_time_s: 0.0,
+                wall_teacher_mpc_s: 0.0,
+                wall_label_mpc_s: 0.0,
+                wall_fit_s: 0.0,
+                wall_eval_s: 0.0,
+                wall_other_s: 0.0,
             })?;
         }
         Ok(())

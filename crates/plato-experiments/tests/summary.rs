@@ -24,6 +24,11 @@ fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) 
         mpc_failures: 0,
         training_loss: 0.1,
         wall_time_s: 1.0,
+        wall_teacher_mpc_s: 0.0,
+        wall_label_mpc_s: 0.0,
+        wall_fit_s: 0.0,
+        wall_eval_s: 0.0,
+        wall_other_s: 0.0,
     }
 }
 
