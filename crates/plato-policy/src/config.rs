@@ -146,8 +146,16 @@ pub struct TrainConfig {
     /// epoch holds the remainder.
     pub batch_size: usize,
     /// Passes over the dataset per call to `fit`, in `1..=1_000_000`.
-    /// Default 20.
+    /// Default 20. With [`step_budget`](Self::step_budget) this is an upper
+    /// bound.
     pub epochs: usize,
+    /// Budget of Adam steps (minibatches) per call to `fit`, in
+    /// `1..=1_000_000_000`, or `None` (default) for exactly `epochs` epochs.
+    /// With a budget `B`, a dataset of `n` samples gets
+    /// `clamp(⌈B / ⌈n / batch_size⌉⌉, 1, epochs)` whole epochs, so the cost
+    /// of a warm-started refit stays constant as the dataset grows instead
+    /// of growing with it.
+    pub step_budget: Option<usize>,
     /// Seed of the minibatch shuffling (ChaCha8). Default 0.
     pub seed: u64,
     /// Arithmetic of the forward/backward passes. Default [`Arithmetic::F32`].
@@ -164,6 +172,7 @@ impl Default for TrainConfig {
             weight_decay: 0.0,
             batch_size: 64,
             epochs: 20,
+            step_budget: None,
             seed: 0,
             arithmetic: Arithmetic::F32,
         }
@@ -234,7 +243,28 @@ impl TrainConfig {
                 expected: "a count in 1..=1000000",
             });
         }
+        if let Some(b) = self.step_budget
+            && (b == 0 || b > 1_000_000_000)
+        {
+            return Err(PolicyError::InvalidConfig {
+                field: "TrainConfig::step_budget".into(),
+                value: b.to_string(),
+                expected: "a count in 1..=1000000000, or none",
+            });
+        }
         Ok(())
+    }
+
+    /// Epochs that a fit on `samples` samples runs: `epochs`, or fewer under
+    /// a [`step_budget`](Self::step_budget) (at least one).
+    pub fn epochs_for(&self, samples: usize) -> usize {
+        match self.step_budget {
+            None => self.epochs,
+            Some(budget) => {
+                let batches = samples.div_ceil(self.batch_size.max(1)).max(1);
+                budget.div_ceil(batches).clamp(1, self.epochs.max(1))
+            }
+        }
     }
 }
 

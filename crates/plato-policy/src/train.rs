@@ -360,8 +360,9 @@ impl<const NU: usize> GaussianMlp<NU> {
         let mut trainer = Trainer::new(self, data, config)?;
         let backup = self.params.clone();
         let initial_loss = self.loss(data)?;
-        let mut loss_per_epoch = Vec::with_capacity(config.epochs);
-        for _ in 0..config.epochs {
+        let epochs = config.epochs_for(data.len());
+        let mut loss_per_epoch = Vec::with_capacity(epochs);
+        for _ in 0..epochs {
             match trainer.epoch(self, data) {
                 Ok(l) => loss_per_epoch.push(l),
                 Err(e) => {
@@ -374,12 +375,12 @@ impl<const NU: usize> GaussianMlp<NU> {
         if !final_loss.is_finite() {
             self.params.copy_from_slice(&backup);
             return Err(PolicyError::Diverged {
-                epoch: config.epochs.saturating_sub(1),
+                epoch: epochs.saturating_sub(1),
             });
         }
         self.covariance = covariance;
         Ok(TrainReport {
-            epochs: config.epochs,
+            epochs,
             initial_loss,
             final_loss,
             loss_per_epoch,

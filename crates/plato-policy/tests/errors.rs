@@ -84,6 +84,20 @@ fn train_config_errors_name_field_and_range() {
             },
             "TrainConfig::epochs",
         ),
+        (
+            TrainConfig {
+                step_budget: Some(0),
+                ..TrainConfig::default()
+            },
+            "TrainConfig::step_budget",
+        ),
+        (
+            TrainConfig {
+                step_budget: Some(2_000_000_000),
+                ..TrainConfig::default()
+            },
+            "TrainConfig::step_budget",
+        ),
     ];
     for (config, field) in cases {
         let err = config.validate().unwrap_err();

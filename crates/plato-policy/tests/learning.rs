@@ -259,6 +259,43 @@ fn warm_start_continues_from_previous_weights() {
     assert_eq!(policy.output_mean(), out_before);
 }
 
+/// A step budget caps the epochs so that the Adam steps of a fit stay near
+/// the budget as the dataset grows, and is bitwise the same as asking for
+/// that many epochs.
+#[test]
+fn step_budget_limits_epochs_as_data_grows() {
+    let target = Target::new(10);
+    let budget = TrainConfig {
+        step_budget: Some(100),
+        batch_size: 50,
+        ..train_config(30)
+    };
+    // 1000 samples = 20 minibatches: 5 epochs; 100 samples: the cap of 30.
+    assert_eq!(budget.epochs_for(1000), 5);
+    assert_eq!(budget.epochs_for(100), 30);
+    assert_eq!(budget.epochs_for(1001), 5);
+    assert_eq!(budget.epochs_for(100_000), 1);
+    assert_eq!(TrainConfig::default().epochs_for(100_000), 20);
+    let data = sample_dataset(&target, 1000, 11);
+    let mut a = GaussianMlp::<4>::new(D, MlpConfig::default()).unwrap();
+    let mut b = a.clone();
+    let ra = a.fit(&data, &budget).unwrap();
+    let rb = b
+        .fit(
+            &data,
+            &TrainConfig {
+                step_budget: None,
+                epochs: 5,
+                ..budget.clone()
+            },
+        )
+        .unwrap();
+    assert_eq!(ra.epochs, 5);
+    assert_eq!(ra.loss_per_epoch.len(), 5);
+    assert_eq!(ra, rb);
+    assert_eq!(a, b);
+}
+
 /// Same seeds, same data → bitwise the same model; another shuffle seed
 /// gives another model.
 #[test]
