@@ -109,6 +109,11 @@ pub struct IterationRecord {
     /// MPC solves that needed a numerical recovery (plato-ilqg's recovery
     /// count) in this iteration, over all solves.
     pub mpc_failures: usize,
+    /// PLATO label solves (KL-free iLQG from the teacher's plan) that made
+    /// no progress, did not converge or failed, so the step was labelled by
+    /// a cold expert MPC solve instead (0 for the other methods).
+    #[serde(default)]
+    pub label_fallbacks: usize,
     /// Final training loss reported by the policy fit (weighted Euclidean).
     pub training_loss: f64,
     /// Wall-clock time of the iteration (training flight, fit, evaluation),

@@ -8,7 +8,7 @@ use plato_dynamics::quadrotor::{self, State};
 use plato_dynamics::{Dynamics, Quadrotor};
 use plato_ilqg::{
     ActionPrior, Ilqg, IlqgConfig, KlPrior, LinearGaussianPrior, Mpc, MpcStep, PriorTerm, Recovery,
-    box_qp, gaussian_kl,
+    Solution, box_qp, gaussian_kl,
 };
 use plato_policy::{Dataset, GaussianMlp, Policy, TrainConfig};
 use plato_world::{Scene, SensorConfig, WorldConfig};
@@ -215,6 +215,10 @@ struct Tally {
     kl_sum: f64,
     kl_count: usize,
     failures: usize,
+    /// PLATO label solves from the teacher's plan that were not accepted
+    /// (no progress, not converged, or failed) and fell back to a cold
+    /// expert solve.
+    label_fallbacks: usize,
     /// Seconds in the teacher's (adaptive / augmented) MPC solves.
     teacher_s: f64,
     /// Seconds in the label solves.
@@ -612,6 +616,7 @@ impl Trainer {
                 0.0
             },
             mpc_failures: tally.failures,
+            label_fallbacks: tally.label_fallbacks,
             training_loss: loss,
             wall_time_s,
             wall_teacher_mpc_s: tally.teacher_s,
@@ -891,17 +896,17 @@ impl Trainer {
                         match timed(&mut tally.label_s, || {
                             label_solver.solve(quad, &cost, &(), 0.0, &x, Some(plan))
                         }) {
-                            Ok(sol)
-                                if sol.controls[0].iter().all(|v| v.is_finite())
-                                    && sol.covariances[0].iter().all(|v| v.is_finite()) =>
-                            {
-                                Some(Gauss {
-                                    mean: quad.clamp_control(&sol.controls[0]),
-                                    covariance: sol.covariances[0],
-                                })
+                            Ok(sol) if label_accepted(sol) => Some(Gauss {
+                                mean: quad.clamp_control(&sol.controls[0]),
+                                covariance: sol.covariances[0],
+                            }),
+                            Ok(_) => {
+                                tally.label_fallbacks += 1;
+                                None
                             }
-                            _ => {
+                            Err(_) => {
                                 *label_failures += 1;
+                                tally.label_fallbacks += 1;
                                 None
                             }
                         }
@@ -1062,6 +1067,20 @@ impl Trainer {
         }
         Ok(crashed)
     }
+}
+
+/// Whether PLATO's label solve (KL-free iLQG warm-started from the
+/// teacher's plan) may label: its first control and covariance are finite
+/// and it either converged or its last line search accepted a step that
+/// lowered the objective. A solve whose line search accepted nothing still
+/// holds the teacher's KL-biased plan, which would label the data with the
+/// learner's own pull.
+fn label_accepted(sol: &Solution<13, 12, 4>) -> bool {
+    let finite = sol.controls[0].iter().all(|v| v.is_finite())
+        && sol.covariances[0].iter().all(|v| v.is_finite());
+    let st = &sol.stats;
+    let progressed = st.step > 0.0 && st.actual_improvement > 0.0;
+    finite && (st.termination.is_converged() || progressed)
 }
 
 /// One adaptive-teacher MPC step: `π_λ` with the learner as an action prior

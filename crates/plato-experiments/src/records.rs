@@ -66,6 +66,7 @@ pub fn csv_header() -> String {
         "dataset_size",
         "mean_teacher_kl",
         "mpc_failures",
+        "label_fallbacks",
         "training_loss",
         "wall_time_s",
         "wall_teacher_mpc_s",
@@ -97,7 +98,7 @@ fn csv_list(xs: &[f64]) -> String {
 /// One CSV line (without line break) for `r`.
 pub fn csv_line(r: &IterationRecord) -> String {
     format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         csv_text(&r.method),
         r.seed,
         r.iteration,
@@ -114,6 +115,7 @@ pub fn csv_line(r: &IterationRecord) -> String {
         r.dataset_size,
         r.mean_teacher_kl,
         r.mpc_failures,
+        r.label_fallbacks,
         r.training_loss,
         r.wall_time_s,
         r.wall_teacher_mpc_s,

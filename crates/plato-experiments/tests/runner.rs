@@ -205,6 +205,7 @@ impl plato_experiments::JobExecutor for Synthetic {
                 dataset_size: i + 1,
                 mean_teacher_kl: 0.0,
                 mpc_failures: 0,
+                label_fallbacks: 0,
                 training_loss: 0.0,
                 wall_time_s: 0.0,
                 wall_teacher_mpc_s: 0.0,
