@@ -150,12 +150,12 @@ pub struct TrainConfig {
     /// bound.
     pub epochs: usize,
     /// Budget of Adam steps (minibatches) per call to `fit`, in
-    /// `1..=1_000_000_000`, or `None` (default) for exactly `epochs` epochs.
-    /// With a budget `B`, a dataset of `n` samples gets
+    /// `0..=1_000_000_000`; 0 (the default) means no budget: exactly
+    /// `epochs` epochs. With a budget `B > 0`, a dataset of `n` samples gets
     /// `clamp(⌈B / ⌈n / batch_size⌉⌉, 1, epochs)` whole epochs, so the cost
     /// of a warm-started refit stays constant as the dataset grows instead
     /// of growing with it.
-    pub step_budget: Option<usize>,
+    pub step_budget: usize,
     /// Seed of the minibatch shuffling (ChaCha8). Default 0.
     pub seed: u64,
     /// Arithmetic of the forward/backward passes. Default [`Arithmetic::F32`].
@@ -172,7 +172,7 @@ impl Default for TrainConfig {
             weight_decay: 0.0,
             batch_size: 64,
             epochs: 20,
-            step_budget: None,
+            step_budget: 0,
             seed: 0,
             arithmetic: Arithmetic::F32,
         }
@@ -243,13 +243,11 @@ impl TrainConfig {
                 expected: "a count in 1..=1000000",
             });
         }
-        if let Some(b) = self.step_budget
-            && (b == 0 || b > 1_000_000_000)
-        {
+        if self.step_budget > 1_000_000_000 {
             return Err(PolicyError::InvalidConfig {
                 field: "TrainConfig::step_budget".into(),
-                value: b.to_string(),
-                expected: "a count in 1..=1000000000, or none",
+                value: self.step_budget.to_string(),
+                expected: "a count in 0..=1000000000 (0: no budget)",
             });
         }
         Ok(())
@@ -258,13 +256,13 @@ impl TrainConfig {
     /// Epochs that a fit on `samples` samples runs: `epochs`, or fewer under
     /// a [`step_budget`](Self::step_budget) (at least one).
     pub fn epochs_for(&self, samples: usize) -> usize {
-        match self.step_budget {
-            None => self.epochs,
-            Some(budget) => {
-                let batches = samples.div_ceil(self.batch_size.max(1)).max(1);
-                budget.div_ceil(batches).clamp(1, self.epochs.max(1))
-            }
+        if self.step_budget == 0 {
+            return self.epochs;
         }
+        let batches = samples.div_ceil(self.batch_size.max(1)).max(1);
+        self.step_budget
+            .div_ceil(batches)
+            .clamp(1, self.epochs.max(1))
     }
 }
 

@@ -86,14 +86,7 @@ fn train_config_errors_name_field_and_range() {
         ),
         (
             TrainConfig {
-                step_budget: Some(0),
-                ..TrainConfig::default()
-            },
-            "TrainConfig::step_budget",
-        ),
-        (
-            TrainConfig {
-                step_budget: Some(2_000_000_000),
+                step_budget: 2_000_000_000,
                 ..TrainConfig::default()
             },
             "TrainConfig::step_budget",

@@ -266,7 +266,7 @@ fn warm_start_continues_from_previous_weights() {
 fn step_budget_limits_epochs_as_data_grows() {
     let target = Target::new(10);
     let budget = TrainConfig {
-        step_budget: Some(100),
+        step_budget: 100,
         batch_size: 50,
         ..train_config(30)
     };
@@ -284,7 +284,7 @@ fn step_budget_limits_epochs_as_data_grows() {
         .fit(
             &data,
             &TrainConfig {
-                step_budget: None,
+                step_budget: 0,
                 epochs: 5,
                 ..budget.clone()
             },
