@@ -110,6 +110,8 @@
 pub mod config;
 pub mod cost;
 pub mod error;
+pub mod evaluation;
+mod flight;
 mod geometry;
 pub mod method;
 pub mod observation;
@@ -117,6 +119,7 @@ pub mod observer;
 pub mod record;
 pub mod schedule;
 mod seeds;
+mod teacher;
 pub mod trainer;
 
 pub use config::{
@@ -125,9 +128,10 @@ pub use config::{
 };
 pub use cost::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 pub use error::AlgoError;
+pub use evaluation::{evaluate_policy, evaluation_world, trace_evaluation_flight};
 pub use method::{ActionSource, Method};
 pub use observation::Observer;
 pub use observer::{StepInfo, StepObserver};
 pub use record::{EvalReport, IterationRecord, mean_std};
 pub use schedule::BetaSchedule;
-pub use trainer::{Trainer, evaluate_policy, evaluation_world, trace_evaluation_flight, train};
+pub use trainer::{Trainer, train};

@@ -1,0 +1,125 @@
+//! The vehicle in its world: building a world from a seed, the failure
+//! test, safe cruise states for starts and crash resets, and user velocity
+//! commands.
+
+use nalgebra::{SVector, UnitQuaternion, Vector2, Vector3};
+use plato_dynamics::quadrotor::{self, State};
+use plato_world::{Scene, WorldConfig};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::config::{CommandConfig, TrainerConfig};
+use crate::error::AlgoError;
+
+/// Motor speeds, rad/s.
+pub(crate) type Control = SVector<f64, 4>;
+/// A world that can be moved across threads.
+pub(crate) type SendScene = Box<dyn Scene + Send + Sync>;
+
+/// Builds the world of `config` with its seed replaced by `seed`.
+pub(crate) fn build_world(world: &WorldConfig, seed: u64) -> Result<SendScene, AlgoError> {
+    let mut w = *world;
+    match &mut w {
+        WorldConfig::Forest(c) => c.seed = seed,
+        WorldConfig::Canyon(c) => c.seed = seed,
+        WorldConfig::Switching(c) => c.seed = seed,
+    }
+    w.build()
+        .map_err(|e| AlgoError::config("TrainerConfig::world", e, "a valid WorldConfig"))
+}
+
+/// Whether the vehicle at `x` has failed: non-finite state, collision of the
+/// collision sphere with an obstacle or the ground, or leaving the flight
+/// envelope.
+pub(crate) fn has_failed(scene: &dyn Scene, x: &State, config: &TrainerConfig) -> bool {
+    if x.iter().any(|v| !v.is_finite()) {
+        return true;
+    }
+    let p = quadrotor::position(x);
+    if p.z > config.envelope.max_height_m {
+        return true;
+    }
+    let track = scene.track_point(p.x);
+    if (p.y - track.y).abs() > config.envelope.max_lateral_m {
+        return true;
+    }
+    scene.collides(&p, config.cost.vehicle_radius_m)
+}
+
+/// A level state at `p` flying at velocity `v` (m/s), no rotation rate.
+fn cruise_state(p: &Vector3<f64>, v: &Vector3<f64>) -> State {
+    quadrotor::state_from_parts(p, &UnitQuaternion::identity(), v, &Vector3::zeros())
+}
+
+/// A collision-free cruise state near `x` (m along the track) at the target
+/// height, searching further along the track (1 m steps, 50 tries) if needed.
+pub(crate) fn safe_state_near(
+    scene: &dyn Scene,
+    x: f64,
+    config: &TrainerConfig,
+    command: Option<&Vector2<f64>>,
+) -> Result<State, AlgoError> {
+    let h = config.cost.target_height_m;
+    let clearance = config.reset.clearance_m.min(h * 0.999);
+    for k in 0..50 {
+        if let Some(p) = scene.free_position(x + k as f64, h, clearance) {
+            let v = match command {
+                Some(c) => Vector3::new(c.x, c.y, 0.0),
+                None => config.cost.target_velocity(scene, &p),
+            };
+            return Ok(cruise_state(&p, &v));
+        }
+    }
+    Err(AlgoError::NoFreePosition {
+        x_m: x,
+        height_m: h,
+        clearance_m: clearance,
+    })
+}
+
+/// Draws `N(0, I)` into a 4-vector.
+pub(crate) fn normal4(rng: &mut ChaCha8Rng) -> Control {
+    Control::from_fn(|_, _| StandardNormal.sample(rng))
+}
+
+/// User velocity command state.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CommandState {
+    pub(crate) value: Vector2<f64>,
+    held_s: f64,
+}
+
+impl CommandState {
+    pub(crate) fn sample(c: &CommandConfig, rng: &mut ChaCha8Rng) -> Self {
+        let f = if c.forward_max_m_s > c.forward_min_m_s {
+            rng.random_range(c.forward_min_m_s..=c.forward_max_m_s)
+        } else {
+            c.forward_min_m_s
+        };
+        let s = if c.sideways_max_m_s > 0.0 {
+            rng.random_range(-c.sideways_max_m_s..=c.sideways_max_m_s)
+        } else {
+            0.0
+        };
+        CommandState {
+            value: Vector2::new(f, s),
+            held_s: 0.0,
+        }
+    }
+
+    /// Advances by `dt` at velocity `v`; resamples when reached or held too long.
+    pub(crate) fn update(
+        &mut self,
+        c: &CommandConfig,
+        v: &Vector3<f64>,
+        dt: f64,
+        rng: &mut ChaCha8Rng,
+    ) {
+        self.held_s += dt;
+        let err = (Vector2::new(v.x, v.y) - self.value).norm();
+        if err < c.reached_tolerance_m_s || self.held_s >= c.max_hold_s {
+            *self = CommandState::sample(c, rng);
+        }
+    }
+}
