@@ -9,6 +9,7 @@ use plato_world::{
 use serde::{Deserialize, Serialize};
 
 use crate::cost::TaskCostConfig;
+use crate::diagnostics::DiagnosticsConfig;
 use crate::error::{AlgoError, check_f64, check_usize};
 
 /// What the learner observes.
@@ -494,6 +495,9 @@ pub struct TrainerConfig {
     pub commands: Option<CommandConfig>,
     /// The vehicle.
     pub quadrotor: QuadrotorParams,
+    /// Opt-in learning diagnostics (off by default; see
+    /// [`DiagnosticsConfig`]).
+    pub diagnostics: DiagnosticsConfig,
 }
 
 impl Default for TrainerConfig {
@@ -520,6 +524,7 @@ impl Default for TrainerConfig {
             envelope: FlightEnvelope::default(),
             commands: None,
             quadrotor: QuadrotorParams::default(),
+            diagnostics: DiagnosticsConfig::default(),
         }
     }
 }
@@ -595,6 +600,7 @@ impl TrainerConfig {
         self.evaluation.validate()?;
         self.reset.validate()?;
         self.envelope.validate()?;
+        self.diagnostics.validate()?;
         if let Some(c) = &self.commands {
             c.validate()?;
         }

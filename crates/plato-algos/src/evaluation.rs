@@ -1,6 +1,7 @@
 //! Evaluation of learned policies: flights of the policy alone until the
 //! first failure or the cap (MTTF), and single traced flights.
 
+use nalgebra::Vector2;
 use plato_dynamics::quadrotor::{self, State};
 use plato_dynamics::{Dynamics, Quadrotor};
 use plato_policy::Policy;
@@ -11,7 +12,7 @@ use rayon::prelude::*;
 
 use crate::config::{ObservationKind, TrainerConfig};
 use crate::error::AlgoError;
-use crate::flight::{CommandState, build_world, has_failed, normal4, safe_state_near};
+use crate::flight::{CommandState, Control, build_world, has_failed, normal4, safe_state_near};
 use crate::observation::Observer;
 use crate::record::EvalReport;
 use crate::seeds::{Stream, derive};
@@ -102,6 +103,7 @@ pub fn evaluate_policy<P: Policy<4> + Sync + ?Sized>(
                 noise_seed,
                 cap_steps,
                 &mut |_| {},
+                &mut |_| {},
             )
         })
         .collect();
@@ -157,11 +159,68 @@ pub fn trace_evaluation_flight<P: Policy<4> + ?Sized>(
     flight: usize,
     on_state: &mut dyn FnMut(&State),
 ) -> Result<(f64, f64), AlgoError> {
+    fly_numbered_flight(
+        policy,
+        config,
+        seed,
+        iteration,
+        flight,
+        on_state,
+        &mut |_| {},
+    )
+}
+
+/// What the policy saw and did at one step of a flight of its own.
+pub(crate) struct PolicyStep<'a> {
+    /// The world.
+    pub(crate) scene: &'a dyn Scene,
+    /// The true state before the step.
+    pub(crate) state: &'a State,
+    /// The policy's mean action (before noise and clamping).
+    pub(crate) action_mean: &'a Control,
+    /// The user velocity command, if any.
+    pub(crate) command: Option<Vector2<f64>>,
+    /// Step index from the flight's start.
+    pub(crate) step: usize,
+}
+
+/// Flies evaluation flight `flight` of `iteration` (the worlds and starts of
+/// [`evaluate_policy`]) and calls `on_step` at every step. Returns (flight
+/// time in s, distance along +x in m).
+pub(crate) fn fly_evaluation_flight<P: Policy<4> + ?Sized>(
+    policy: &P,
+    config: &TrainerConfig,
+    seed: u64,
+    iteration: usize,
+    flight: usize,
+    on_step: &mut dyn FnMut(&PolicyStep<'_>),
+) -> Result<(f64, f64), AlgoError> {
+    fly_numbered_flight(
+        policy,
+        config,
+        seed,
+        iteration,
+        flight,
+        &mut |_| {},
+        on_step,
+    )
+}
+
+/// Evaluation flight `flight` of `iteration` with both callbacks.
+fn fly_numbered_flight<P: Policy<4> + ?Sized>(
+    policy: &P,
+    config: &TrainerConfig,
+    seed: u64,
+    iteration: usize,
+    flight: usize,
+    on_state: &mut dyn FnMut(&State),
+    on_step: &mut dyn FnMut(&PolicyStep<'_>),
+) -> Result<(f64, f64), AlgoError> {
     let (quad, observer) = evaluation_setup(config)?;
     let cap_steps = ((config.evaluation.max_flight_time_s / quad.dt()).round() as usize).max(1);
     let (world_seed, noise_seed) = eval_seeds(config, seed, iteration, flight);
     fly_policy(
-        policy, config, &quad, &observer, world_seed, noise_seed, cap_steps, on_state,
+        policy, config, &quad, &observer, world_seed, noise_seed, cap_steps, on_state, on_step,
     )
 }
 
@@ -176,6 +235,7 @@ fn fly_policy<P: Policy<4> + ?Sized>(
     noise_seed: u64,
     cap_steps: usize,
     on_state: &mut dyn FnMut(&State),
+    on_step: &mut dyn FnMut(&PolicyStep<'_>),
 ) -> Result<(f64, f64), AlgoError> {
     let mut scene = build_world(&config.world, world_seed)?;
     let mut rng = ChaCha8Rng::seed_from_u64(noise_seed);
@@ -208,6 +268,13 @@ fn fly_policy<P: Policy<4> + ?Sized>(
             // A policy that cannot act has failed.
             Err(_) => return Ok((step as f64 * quad.dt(), p.x - x0)),
         };
+        on_step(&PolicyStep {
+            scene: scene.as_ref(),
+            state: &x,
+            action_mean: &u,
+            command: command.map(|c| c.value),
+            step,
+        });
         let n = normal4(&mut rng);
         let u = quad.clamp_control(&(u + n * sigma));
         let next = quad.step(&x, &u);

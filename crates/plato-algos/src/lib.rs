@@ -109,6 +109,7 @@
 
 pub mod config;
 pub mod cost;
+pub mod diagnostics;
 pub mod error;
 pub mod evaluation;
 mod flight;
@@ -127,6 +128,7 @@ pub use config::{
     ObservationKind, ResetConfig, TeacherConfig, TrainerConfig,
 };
 pub use cost::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
+pub use diagnostics::{DiagnosticsConfig, DiagnosticsReport};
 pub use error::AlgoError;
 pub use evaluation::{evaluate_policy, evaluation_world, trace_evaluation_flight};
 pub use method::{ActionSource, Method};

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::diagnostics::DiagnosticsReport;
+
 /// Outcome of evaluating one policy: `M` flights of the learned policy alone.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -114,6 +116,10 @@ pub struct IterationRecord {
     /// a cold expert MPC solve instead (0 for the other methods).
     #[serde(default)]
     pub label_fallbacks: usize,
+    /// Learning diagnostics, when enabled
+    /// ([`TrainerConfig::diagnostics`](crate::TrainerConfig::diagnostics)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diagnostics: Option<DiagnosticsReport>,
     /// Final training loss reported by the policy fit (weighted Euclidean).
     pub training_loss: f64,
     /// Wall-clock time of the iteration (training flight, fit, evaluation),

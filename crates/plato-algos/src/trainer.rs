@@ -15,6 +15,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::config::{AdaptiveSolve, TrainerConfig};
 use crate::cost::TaskCost;
+use crate::diagnostics::DiagnosticsState;
 use crate::error::AlgoError;
 use crate::evaluation::evaluate_policy;
 use crate::flight::{
@@ -177,6 +178,7 @@ pub struct Trainer {
     teacher: QuadMpc,
     label_solver: Ilqg<13, 12, 4>,
     label_failures: usize,
+    diagnostics: Option<DiagnosticsState>,
     rng_action: ChaCha8Rng,
     rng_obs: ChaCha8Rng,
     rng_mix: ChaCha8Rng,
@@ -260,6 +262,15 @@ impl Trainer {
             teacher: mk_mpc()?,
             label_solver,
             label_failures: 0,
+            diagnostics: if config.diagnostics.enabled() {
+                Some(DiagnosticsState::new(
+                    config.diagnostics,
+                    t.horizon,
+                    t.mpc.solver,
+                )?)
+            } else {
+                None
+            },
             quad,
             observer,
             policy,
@@ -427,6 +438,11 @@ impl Trainer {
         let i = self.iteration;
         let beta = self.method.beta(i, self.config.iterations);
         let mut c = self.begin_iteration();
+        if let Some(d) = self.diagnostics.as_mut()
+            && self.fits > 0
+        {
+            d.sample_own_flights(&self.policy, &self.config, self.seed, i, &self.quad)?;
+        }
         if self.method.is_episodic() {
             self.run_episodes(i, observer, &mut c.tally)?;
         } else {
@@ -471,6 +487,10 @@ impl Trainer {
             },
             mpc_failures: tally.failures,
             label_fallbacks: tally.label_fallbacks,
+            diagnostics: self
+                .diagnostics
+                .as_mut()
+                .map(|d| std::mem::take(&mut d.tally).report()),
             training_loss: loss,
             wall_time_s,
             wall_teacher_mpc_s: tally.teacher_s,
@@ -625,6 +645,7 @@ impl Trainer {
             teacher,
             label_solver,
             label_failures,
+            diagnostics,
             rng_action,
             rng_obs,
             rng_mix,
@@ -683,6 +704,8 @@ impl Trainer {
         let mut expert_g: Option<Gauss> = None;
         let mut adaptive_g: Option<Gauss> = None;
         let mut label_ok = true;
+        // PLATO's label came from the label solver (else from an MPC).
+        let mut label_from_solver = false;
         let mut kl = None;
         match method {
             Method::Supervised | Method::Dagger { .. } => {
@@ -767,6 +790,7 @@ impl Trainer {
                     } else {
                         None
                     };
+                    label_from_solver = label.is_some();
                     expert_g = Some(match label {
                         Some(g) => g,
                         None => {
@@ -878,6 +902,32 @@ impl Trainer {
             && dataset.push(obs, l.mean, prec).is_ok()
         {
             labelled = Some(label_src);
+        }
+
+        if let Some(d) = diagnostics.as_mut()
+            && d.samples_step(step)
+        {
+            let plan: &[Control] = if label_from_solver {
+                &label_solver.solution().controls
+            } else if label_src == ActionSource::Adaptive {
+                teacher.planned_controls()
+            } else {
+                expert.planned_controls()
+            };
+            let learner_mean = match (&learner, *fits > 0) {
+                (Some(l), _) => Some(l.mean),
+                (None, true) => policy.act(obs).ok().map(|a| a.mean),
+                (None, false) => None,
+            };
+            d.sample_training_step(
+                quad,
+                &cost,
+                &x,
+                plan,
+                label.as_ref().filter(|_| label_ok).map(|g| &g.mean),
+                &executed.mean,
+                learner_mean.as_ref(),
+            );
         }
 
         // Step the vehicle.

@@ -2,6 +2,7 @@
 
 mod config;
 mod cost;
+mod diagnostics;
 mod instrumented;
 mod learning;
 mod observation;

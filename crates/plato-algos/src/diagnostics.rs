@@ -1,0 +1,287 @@
+//! Opt-in measurements that explain how a method learns (off by default;
+//! they cost extra MPC solves and flights and change no other record field).
+//!
+//! With [`DiagnosticsConfig::every_steps`] `= k > 0`, every `k`-th training
+//! step is compared with a *reference* KL-free solve run to convergence (up
+//! to [`DiagnosticsConfig::reference_iterations`] iLQG iterations), and the
+//! learner `π_θ` of the iteration (the one the teacher was pulled toward,
+//! before the iteration's fit) is flown alone for
+//! [`DiagnosticsConfig::own_flights`] flights, sampling its own states the
+//! same way. All gaps are Euclidean distances between mean motor-speed
+//! vectors, in rad/s:
+//!
+//! * **label gap**: the label's mean against the reference solve warm-started
+//!   from the label's own plan (same local optimum): how far the one-iteration
+//!   label is from a converged `π*`;
+//! * **teacher gap**: the executed controller's mean against that reference
+//!   (PLATO: how far `π_λ` was pulled from `π*`);
+//! * **learner gap on teacher states** and **on its own states**: `μ_θ(o)`
+//!   against a cold reference solve (from the hover control, so both use the
+//!   same kind of reference) on training states and on the learner's own
+//!   flights. A learner that imitates well where the teacher flies but badly
+//!   where it flies itself is suffering the distribution shift that DAgger
+//!   removes by flying the learner.
+
+use nalgebra::Vector3;
+use plato_dynamics::quadrotor::{self, State};
+use plato_dynamics::{Dynamics, Quadrotor};
+use plato_ilqg::{Ilqg, IlqgConfig};
+use plato_policy::GaussianMlp;
+use serde::{Deserialize, Serialize};
+
+use crate::config::TrainerConfig;
+use crate::cost::TaskCost;
+use crate::error::{AlgoError, check_usize};
+use crate::evaluation::fly_evaluation_flight;
+use crate::flight::Control;
+
+/// What to measure (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct DiagnosticsConfig {
+    /// Measure every `every_steps`-th training step, in `0..=1_000_000`;
+    /// 0 (default) switches diagnostics off.
+    pub every_steps: usize,
+    /// iLQG iterations of each reference solve, in `1..=500`. Default 50.
+    pub reference_iterations: usize,
+    /// Flights of the learner alone per iteration for its gap on its own
+    /// states, in `0..=1000`. Default 4. They use the evaluation flights'
+    /// worlds and starts and are sampled every `every_steps` steps.
+    pub own_flights: usize,
+}
+
+impl Default for DiagnosticsConfig {
+    fn default() -> Self {
+        Self {
+            every_steps: 0,
+            reference_iterations: 50,
+            own_flights: 4,
+        }
+    }
+}
+
+impl DiagnosticsConfig {
+    /// Diagnostics every `every_steps` steps with the default reference
+    /// solve and own flights.
+    pub fn every(every_steps: usize) -> Self {
+        Self {
+            every_steps,
+            ..Self::default()
+        }
+    }
+
+    /// Whether any diagnostic is measured.
+    pub fn enabled(&self) -> bool {
+        self.every_steps > 0
+    }
+
+    /// Checks every field, naming the first invalid one with its range.
+    ///
+    /// # Errors
+    /// [`AlgoError::InvalidConfig`].
+    pub fn validate(&self) -> Result<(), AlgoError> {
+        check_usize(
+            "DiagnosticsConfig::every_steps",
+            self.every_steps,
+            0,
+            1_000_000,
+        )?;
+        check_usize(
+            "DiagnosticsConfig::reference_iterations",
+            self.reference_iterations,
+            1,
+            500,
+        )?;
+        check_usize("DiagnosticsConfig::own_flights", self.own_flights, 0, 1000)
+    }
+}
+
+/// The diagnostics of one iteration (see the [module docs](self)); present
+/// in an [`IterationRecord`](crate::IterationRecord) only when enabled.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DiagnosticsReport {
+    /// Training steps measured.
+    pub samples: usize,
+    /// Share of the label-gap reference solves that met a convergence
+    /// criterion.
+    pub reference_converged: f64,
+    /// Mean label gap (label mean against the converged reference), rad/s.
+    pub label_gap_rad_s: f64,
+    /// Mean gap of the executed controller's mean to the converged
+    /// reference, rad/s.
+    pub teacher_gap_rad_s: f64,
+    /// Training steps at which the (fitted) learner was measured.
+    pub learner_samples_teacher_states: usize,
+    /// Mean learner gap on the training (teacher-flown) states, rad/s.
+    pub learner_gap_teacher_states_rad_s: f64,
+    /// States of the learner's own flights measured.
+    pub learner_samples_own_states: usize,
+    /// Mean learner gap on its own states, rad/s.
+    pub learner_gap_own_states_rad_s: f64,
+    /// Mean flight time of the learner's own flights, s.
+    pub own_flight_time_s: f64,
+}
+
+/// Running sums of one iteration.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct DiagnosticsTally {
+    pub(crate) samples: usize,
+    pub(crate) converged: usize,
+    pub(crate) label_gap: f64,
+    pub(crate) teacher_gap: f64,
+    pub(crate) learner_teacher_samples: usize,
+    pub(crate) learner_teacher_gap: f64,
+    pub(crate) learner_own_samples: usize,
+    pub(crate) learner_own_gap: f64,
+    pub(crate) own_flights: usize,
+    pub(crate) own_flight_time_s: f64,
+}
+
+impl DiagnosticsTally {
+    /// The means of the sums.
+    pub(crate) fn report(&self) -> DiagnosticsReport {
+        let mean = |sum: f64, n: usize| if n > 0 { sum / n as f64 } else { 0.0 };
+        DiagnosticsReport {
+            samples: self.samples,
+            reference_converged: mean(self.converged as f64, self.samples),
+            label_gap_rad_s: mean(self.label_gap, self.samples),
+            teacher_gap_rad_s: mean(self.teacher_gap, self.samples),
+            learner_samples_teacher_states: self.learner_teacher_samples,
+            learner_gap_teacher_states_rad_s: mean(
+                self.learner_teacher_gap,
+                self.learner_teacher_samples,
+            ),
+            learner_samples_own_states: self.learner_own_samples,
+            learner_gap_own_states_rad_s: mean(self.learner_own_gap, self.learner_own_samples),
+            own_flight_time_s: mean(self.own_flight_time_s, self.own_flights),
+        }
+    }
+}
+
+/// The reference solver and running sums of a trainer with diagnostics.
+#[derive(Debug)]
+pub(crate) struct DiagnosticsState {
+    config: DiagnosticsConfig,
+    solver: Ilqg<13, 12, 4>,
+    plan: Vec<Control>,
+    pub(crate) tally: DiagnosticsTally,
+}
+
+impl DiagnosticsState {
+    /// A state for `config` (enabled) with the teacher's horizon and solver
+    /// settings, `reference_iterations` iterations per solve.
+    pub(crate) fn new(
+        config: DiagnosticsConfig,
+        horizon: usize,
+        solver: IlqgConfig,
+    ) -> Result<Self, AlgoError> {
+        let solver = Ilqg::new(
+            horizon,
+            IlqgConfig {
+                max_iterations: config.reference_iterations,
+                ..solver
+            },
+        )
+        .map_err(|e| AlgoError::config("TrainerConfig::diagnostics", e, "a valid IlqgConfig"))?;
+        Ok(Self {
+            config,
+            solver,
+            plan: Vec::with_capacity(horizon),
+            tally: DiagnosticsTally::default(),
+        })
+    }
+
+    /// Whether training step `step` of an iteration is measured.
+    pub(crate) fn samples_step(&self, step: usize) -> bool {
+        step.is_multiple_of(self.config.every_steps)
+    }
+
+    /// The converged KL-free first control at `x` from `warm` (or cold from
+    /// the nominal control), clamped into the box, and whether the solve
+    /// converged.
+    fn reference(
+        &mut self,
+        quad: &Quadrotor,
+        cost: &TaskCost<'_>,
+        x: &State,
+        warm: bool,
+    ) -> Option<(Control, bool)> {
+        let initial = warm.then_some(&self.plan[..]);
+        let sol = self.solver.solve(quad, cost, &(), 0.0, x, initial).ok()?;
+        let u = sol.controls[0];
+        u.iter()
+            .all(|v| v.is_finite())
+            .then(|| (quad.clamp_control(&u), sol.stats.termination.is_converged()))
+    }
+
+    /// Measures one training step: the label (warm-started reference from
+    /// `label_plan`), the executed controller and, if fitted, the learner.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn sample_training_step(
+        &mut self,
+        quad: &Quadrotor,
+        cost: &TaskCost<'_>,
+        x: &State,
+        label_plan: &[Control],
+        label_mean: Option<&Control>,
+        executed_mean: &Control,
+        learner_mean: Option<&Control>,
+    ) {
+        if let Some(label) = label_mean {
+            self.plan.clear();
+            self.plan.extend_from_slice(label_plan);
+            if let Some((r, converged)) = self.reference(quad, cost, x, true) {
+                let t = &mut self.tally;
+                t.samples += 1;
+                t.converged += usize::from(converged);
+                t.label_gap += (label - r).norm();
+                t.teacher_gap += (executed_mean - r).norm();
+            }
+        }
+        if let Some(l) = learner_mean
+            && let Some((r, _)) = self.reference(quad, cost, x, false)
+        {
+            self.tally.learner_teacher_samples += 1;
+            self.tally.learner_teacher_gap += (l - r).norm();
+        }
+    }
+
+    /// Flies the learner alone ([`DiagnosticsConfig::own_flights`] flights
+    /// of evaluation `iteration`) and measures its gap on its own states.
+    ///
+    /// # Errors
+    /// As [`evaluate_policy`](crate::evaluate_policy).
+    pub(crate) fn sample_own_flights(
+        &mut self,
+        policy: &GaussianMlp<4>,
+        trainer: &TrainerConfig,
+        seed: u64,
+        iteration: usize,
+        quad: &Quadrotor,
+    ) -> Result<(), AlgoError> {
+        let hover = quad.hover_control();
+        for k in 0..self.config.own_flights {
+            let (time_s, _) =
+                fly_evaluation_flight(policy, trainer, seed, iteration, k, &mut |s| {
+                    if !self.samples_step(s.step) {
+                        return;
+                    }
+                    let p = quadrotor::position(s.state);
+                    let target = match s.command {
+                        Some(c) => Vector3::new(c.x, c.y, 0.0),
+                        None => trainer.cost.target_velocity(s.scene, &p),
+                    };
+                    let cost = TaskCost::from_valid(s.scene, trainer.cost, hover, target);
+                    if let Some((r, _)) = self.reference(quad, &cost, s.state, false) {
+                        self.tally.learner_own_samples += 1;
+                        self.tally.learner_own_gap += (s.action_mean - r).norm();
+                    }
+                })?;
+            self.tally.own_flights += 1;
+            self.tally.own_flight_time_s += time_s;
+        }
+        Ok(())
+    }
+}
