@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::cost::TaskCostConfig;
 use crate::diagnostics::DiagnosticsConfig;
 use crate::error::{AlgoError, check_f64, check_usize};
+use crate::lambda::LambdaAdaptation;
 
 /// What the learner observes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -201,6 +202,10 @@ pub struct TeacherConfig {
     pub label_iterations: usize,
     /// How `π_λ` is computed. Default [`AdaptiveSolve::Mpc`].
     pub adaptive: AdaptiveSolve,
+    /// Online adaptation of PLATO's `λ` from the teacher's task-cost rise
+    /// (off by default; see [`LambdaAdaptation`]). Only with
+    /// [`AdaptiveSolve::Mpc`].
+    pub lambda_adaptation: LambdaAdaptation,
 }
 
 impl Default for TeacherConfig {
@@ -219,6 +224,7 @@ impl Default for TeacherConfig {
             label_from_teacher_plan: true,
             label_iterations: 1,
             adaptive: AdaptiveSolve::Mpc,
+            lambda_adaptation: LambdaAdaptation::default(),
         }
     }
 }
@@ -236,6 +242,7 @@ impl TeacherConfig {
             1,
             1000,
         )?;
+        self.lambda_adaptation.validate()?;
         self.mpc.validate().map_err(|e| {
             AlgoError::config("TeacherConfig::mpc", e, "a valid plato_ilqg::MpcConfig")
         })

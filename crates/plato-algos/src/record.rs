@@ -108,6 +108,12 @@ pub struct IterationRecord {
     /// a fitted learner; 0 where there was none (supervised, DAgger,
     /// `λ = 0`, the first iteration).
     pub mean_teacher_kl: f64,
+    /// PLATO's mean KL weight `λ` over the steps at which its adaptive
+    /// teacher was solved as an MPC (the method's `λ` unless
+    /// [`LambdaAdaptation`](crate::LambdaAdaptation) is on); 0 for the other
+    /// methods and where there was no such step.
+    #[serde(default)]
+    pub mean_lambda: f64,
     /// MPC solves that needed a numerical recovery (plato-ilqg's recovery
     /// count) in this iteration, over all solves.
     pub mpc_failures: usize,

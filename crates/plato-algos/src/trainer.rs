@@ -69,6 +69,8 @@ struct Tally {
     cost_sum: f64,
     kl_sum: f64,
     kl_count: usize,
+    lambda_sum: f64,
+    lambda_count: usize,
     failures: usize,
     /// PLATO label solves from the teacher's plan that were not accepted
     /// (no progress, not converged, or failed) and fell back to a cold
@@ -179,6 +181,8 @@ pub struct Trainer {
     label_solver: Ilqg<13, 12, 4>,
     label_failures: usize,
     diagnostics: Option<DiagnosticsState>,
+    /// PLATO's current KL weight (adapted online if configured).
+    lambda_now: f64,
     rng_action: ChaCha8Rng,
     rng_obs: ChaCha8Rng,
     rng_mix: ChaCha8Rng,
@@ -262,6 +266,7 @@ impl Trainer {
             teacher: mk_mpc()?,
             label_solver,
             label_failures: 0,
+            lambda_now: method.lambda(),
             diagnostics: if config.diagnostics.enabled() {
                 Some(DiagnosticsState::new(
                     config.diagnostics,
@@ -485,6 +490,11 @@ impl Trainer {
             } else {
                 0.0
             },
+            mean_lambda: if tally.lambda_count > 0 {
+                tally.lambda_sum / tally.lambda_count as f64
+            } else {
+                0.0
+            },
             mpc_failures: tally.failures,
             label_fallbacks: tally.label_fallbacks,
             diagnostics: self
@@ -646,6 +656,7 @@ impl Trainer {
             label_solver,
             label_failures,
             diagnostics,
+            lambda_now,
             rng_action,
             rng_obs,
             rng_mix,
@@ -678,7 +689,10 @@ impl Trainer {
         obs_builder.build(scene, &x, cmd, rng_obs, obs)?;
 
         let fitted = *fits > 0;
-        let lambda = method.lambda();
+        let lambda = match method {
+            Method::Plato { .. } => *lambda_now,
+            _ => method.lambda(),
+        };
         let alpha = config.teacher.mpc.solver.temperature;
         let first_knot = config.teacher.adaptive == AdaptiveSolve::FirstKnot && alpha > 0.0;
         let (uses_prior, mixes) = match method {
@@ -791,6 +805,8 @@ impl Trainer {
                         None
                     };
                     label_from_solver = label.is_some();
+                    tally.lambda_sum += lambda;
+                    tally.lambda_count += 1;
                     expert_g = Some(match label {
                         Some(g) => g,
                         None => {
@@ -805,6 +821,16 @@ impl Trainer {
                             (&e).into()
                         }
                     });
+                    let adaptation = &config.teacher.lambda_adaptation;
+                    if adaptation.enabled() {
+                        let label_cost = if label_from_solver {
+                            label_solver.solution().stats.task_cost
+                        } else {
+                            expert.solution().stats.task_cost
+                        };
+                        let teacher_cost = teacher.solution().stats.task_cost;
+                        *lambda_now = adaptation.update(lambda, teacher_cost, label_cost);
+                    }
                 } else {
                     let e = timed(&mut tally.label_s, || {
                         expert.step(quad, &cost, &(), 0.0, &x)
@@ -914,10 +940,12 @@ impl Trainer {
             } else {
                 expert.planned_controls()
             };
+            // Only a fitted learner is measured (DAgger queries the
+            // untrained network in iteration 0).
             let learner_mean = match (&learner, *fits > 0) {
-                (Some(l), _) => Some(l.mean),
+                (_, false) => None,
+                (Some(l), true) => Some(l.mean),
                 (None, true) => policy.act(obs).ok().map(|a| a.mean),
-                (None, false) => None,
             };
             d.sample_training_step(
                 quad,

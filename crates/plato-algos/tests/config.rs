@@ -258,6 +258,7 @@ fn records_round_trip_through_json() {
         mean_teacher_kl: 4.5,
         mpc_failures: 0,
         label_fallbacks: 0,
+        mean_lambda: 0.0,
         diagnostics: None,
         training_loss: 0.125,
         wall_time_s: 1.5,

@@ -22,7 +22,10 @@ fn tiny(diagnostics: DiagnosticsConfig) -> TrainerConfig {
 }
 
 fn records(config: TrainerConfig, method: Method) -> Vec<IterationRecord> {
-    let mut r = Trainer::new(config, method, 4).unwrap().run(&mut ()).unwrap();
+    let mut r = Trainer::new(config, method, 4)
+        .unwrap()
+        .run(&mut ())
+        .unwrap();
     for x in &mut r {
         x.clear_wall_times();
     }
@@ -71,7 +74,10 @@ fn supervised_label_is_the_expert_mpc_so_its_gap_is_small_and_teacher_gap_equal(
         let d = rec.diagnostics.unwrap();
         // The executed controller is the label's (plus noise, which the
         // means do not see): both gaps are the same number.
-        assert!((d.label_gap_rad_s - d.teacher_gap_rad_s).abs() < 1e-9, "{d:?}");
+        assert!(
+            (d.label_gap_rad_s - d.teacher_gap_rad_s).abs() < 1e-9,
+            "{d:?}"
+        );
         assert_eq!(d.learner_samples_own_states, 0);
     }
 }

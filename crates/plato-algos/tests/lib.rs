@@ -4,6 +4,7 @@ mod config;
 mod cost;
 mod diagnostics;
 mod instrumented;
+mod lambda;
 mod learning;
 mod observation;
 mod strategies;

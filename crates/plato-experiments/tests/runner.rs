@@ -206,6 +206,7 @@ impl plato_experiments::JobExecutor for Synthetic {
                 mean_teacher_kl: 0.0,
                 mpc_failures: 0,
                 label_fallbacks: 0,
+                mean_lambda: 0.0,
                 diagnostics: None,
                 training_loss: 0.0,
                 wall_time_s: 0.0,

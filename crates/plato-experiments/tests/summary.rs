@@ -23,6 +23,7 @@ fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) 
         mean_teacher_kl: 0.0,
         mpc_failures: 0,
         label_fallbacks: 0,
+        mean_lambda: 0.0,
         diagnostics: None,
         training_loss: 0.1,
         wall_time_s: 1.0,
