@@ -123,11 +123,14 @@
 //! [`plato_algos::IterationRecord`] per method, seed and iteration, appended
 //! and flushed as produced, canonical order once complete), `config_hash.txt`,
 //! `experiment.toml`, `resolved.json` and `policies/`. [`write_report`] adds
-//! `summary.md`, `mttf.svg`, `crashes.svg` and `flight.svg`. See [`runner`]
+//! `summary.md`, `mttf.svg`, `crashes.svg` and `flight.svg`; [`write_claims`] tests
+//! the paper's claims on a finished folder and writes `claims.md` (see
+//! [`claims`]). See [`runner`]
 //! for determinism and resume semantics, [`summary`] and [`stats`] for the
 //! intervals, [`presets`] for each paper experiment's parameters.
 #![warn(missing_docs)]
 
+pub mod claims;
 pub mod cli;
 pub mod config;
 pub mod error;
@@ -140,6 +143,9 @@ pub mod runner;
 pub mod stats;
 pub mod summary;
 
+pub use claims::{
+    ClaimResult, ClaimsReport, Quantity, Verdict, check_claims, check_dir, write_claims,
+};
 pub use cli::CliArgs;
 pub use config::{
     Arm, EvaluationSpec, Experiment, ExperimentConfig, MethodKind, MethodSpec, NoiseSpec,
