@@ -3,6 +3,7 @@
 //! ```text
 //! cargo run --example experiment -- --config my_experiment.toml
 //! cargo run --example experiment -- --preset forest_laser --paper --resume
+//! cargo run --example experiment -- --claims results/forest_laser   # check the paper's claims
 //! ```
 //!
 //! Also `--out DIR`, `--seeds N`, `--serial`, `--help` (see
@@ -26,6 +27,9 @@ fn main() -> ExitCode {
     if args.help {
         println!("experiment: run an experiment file or a preset\n{USAGE}");
         return ExitCode::SUCCESS;
+    }
+    if let Some(dir) = &args.claims {
+        return plato::experiments::claims::run_claims_command(dir);
     }
     let (experiment, what) = match (&args.config, &args.preset) {
         (Some(path), None) => (Experiment::from_file(path), path.display().to_string()),

@@ -1,6 +1,7 @@
 //! A minimal command line for the examples (no external parser):
 //! `--paper`, `--out DIR`, `--seeds N`, `--resume`, `--serial`, `--help`,
-//! and for the generic `experiment` example `--config FILE` / `--preset NAME`.
+//! and for the generic `experiment` example `--config FILE` / `--preset NAME`
+//! / `--claims DIR`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -21,6 +22,8 @@ options:
   --serial     run the jobs one after another instead of in parallel
   --config F   (example `experiment` only) run the experiment file F
   --preset P   (example `experiment` only) run preset P
+  --claims D   check the paper's claims on the finished run in folder D (no training);
+               prints PASS/FAIL/INCONCLUSIVE/N/A with 95 % intervals, writes D/claims.md
   --help       print this text";
 
 /// Parsed command-line options.
@@ -42,6 +45,9 @@ pub struct CliArgs {
     pub config: Option<PathBuf>,
     /// `--preset NAME`: a preset.
     pub preset: Option<String>,
+    /// `--claims DIR`: check the paper's claims on the run in `DIR`
+    /// instead of training (see [`crate::claims`]).
+    pub claims: Option<PathBuf>,
 }
 
 impl CliArgs {
@@ -79,6 +85,7 @@ impl CliArgs {
                 "--out" => out.out = Some(PathBuf::from(value("--out")?)),
                 "--config" => out.config = Some(PathBuf::from(value("--config")?)),
                 "--preset" => out.preset = Some(value("--preset")?),
+                "--claims" => out.claims = Some(PathBuf::from(value("--claims")?)),
                 "--seeds" => {
                     let v = value("--seeds")?;
                     let n: usize = v.parse().map_err(|_| {
@@ -123,8 +130,17 @@ impl CliArgs {
     /// Applies `--seeds` and `--out` to `experiment`.
     ///
     /// # Errors
-    /// [`ExperimentError::Invalid`] for too many seeds.
+    /// [`ExperimentError::Invalid`] for too many seeds;
+    /// [`ExperimentError::Usage`] if `--claims` was given (it checks a
+    /// finished run: handle it before applying flags to an experiment).
     pub fn apply(&self, mut experiment: Experiment) -> Result<Experiment, ExperimentError> {
+        if let Some(dir) = &self.claims {
+            return Err(ExperimentError::Usage(format!(
+                "--claims {}: checks a finished run without training; use \
+                 `cargo run --example experiment -- --claims DIR`",
+                dir.display()
+            )));
+        }
         if let Some(n) = self.seeds {
             experiment = experiment.with_seed_count(n)?;
         }
@@ -162,6 +178,9 @@ pub fn run_preset_example(name: &str) -> ExitCode {
     if args.help {
         println!("example {name}: the paper's `{name}` experiment\n{USAGE}");
         return ExitCode::SUCCESS;
+    }
+    if let Some(dir) = &args.claims {
+        return crate::claims::run_claims_command(dir);
     }
     if args.config.is_some() || args.preset.is_some() {
         eprintln!("--config and --preset are for the `experiment` example\n{USAGE}");
