@@ -1,5 +1,6 @@
 //! Integration tests of plato-experiments (one test binary).
 
+mod claims;
 mod cli;
 mod common;
 mod config;

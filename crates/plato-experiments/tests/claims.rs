@@ -1,0 +1,547 @@
+//! The claims checker: hand-made records for which each claim holds, fails
+//! or cannot be decided; folder errors; one run end to end.
+
+use std::path::Path;
+
+use plato_algos::IterationRecord;
+use plato_experiments::claims::{
+    CLAIMS_FILE, ClaimResult, Verdict, check_claims, check_dir, markdown_table, write_claims,
+};
+use plato_experiments::records::{self, JSONL_FILE};
+use plato_experiments::runner::{CONFIG_FILE, RESOLVED_FILE};
+use plato_experiments::{Arm, CliArgs, Experiment, ExperimentError, RunOptions, run};
+
+use crate::common::{TWO_METHODS, scratch, tiny_toml};
+
+/// Evaluation cap of the hand-made experiments (s).
+const CAP: f64 = 60.0;
+/// Control steps of a 120 s iteration at dt = 0.03 s.
+const STEPS: usize = 4000;
+
+const FOREST: &str = r#"
+[[methods]]
+kind = "plato"
+lambda = 10.0
+
+[[methods]]
+kind = "dagger"
+schedule = "one_zero"
+
+[[methods]]
+kind = "coaching"
+schedule = "linear_full"
+lambda = 10.0
+"#;
+
+fn toml(world: &str, iterations: usize, methods: &str, extra: &str) -> String {
+    format!(
+        r#"
+name = "hand"
+world = "{world}"
+sensor = "laser"
+iterations = {iterations}
+flight_time_s = 120.0
+seeds = {{ count = 3 }}
+
+[evaluation]
+flights = 4
+max_flight_time_s = {CAP}
+
+[noise]
+control_rad_s = 5.0
+orientation = 0.01
+linear_velocity_m_s = 0.05
+angular_velocity_rad_s = 0.05
+sensor = 0.05
+
+{methods}
+{extra}
+"#
+    )
+}
+
+fn arms(world: &str, iterations: usize, methods: &str, extra: &str) -> Vec<Arm> {
+    Experiment::from_toml_str(&toml(world, iterations, methods, extra), "hand")
+        .expect("valid experiment")
+        .arms
+}
+
+/// A record whose four evaluation flights all last `mttf` s (capped).
+fn rec(
+    method: &str,
+    seed: u64,
+    iteration: usize,
+    beta: f64,
+    crashes: usize,
+    mttf: f64,
+) -> IterationRecord {
+    let t = mttf.min(CAP);
+    IterationRecord {
+        method: method.into(),
+        seed,
+        iteration,
+        beta,
+        training_crashes: crashes,
+        training_steps: STEPS,
+        learner_fraction: 1.0 - beta,
+        mean_task_cost: 0.0,
+        mttf_s: t,
+        mttf_std_s: 0.0,
+        eval_flight_times_s: vec![t; 4],
+        eval_distances_m: vec![2.0 * t; 4],
+        eval_completed: if t >= CAP { 4 } else { 0 },
+        dataset_size: 100,
+        mean_teacher_kl: 0.0,
+        mpc_failures: 0,
+        training_loss: 0.0,
+        wall_time_s: 0.0,
+        wall_teacher_mpc_s: 0.0,
+        wall_label_mpc_s: 0.0,
+        wall_fit_s: 0.0,
+        wall_eval_s: 0.0,
+        wall_other_s: 0.0,
+    }
+}
+
+/// Records of `arm` for seeds 0..3 and `iterations` iterations: `f(seed,
+/// iteration)` gives (crashes, MTTF); β follows the arm's schedule.
+fn fill(
+    out: &mut Vec<IterationRecord>,
+    arm: &Arm,
+    iterations: usize,
+    f: impl Fn(u64, usize) -> (usize, f64),
+) {
+    for seed in 0..3 {
+        for i in 0..iterations {
+            let (crashes, mttf) = f(seed, i);
+            let beta = arm.method.beta(i, iterations);
+            out.push(rec(&arm.label, seed, i, beta, crashes, mttf));
+        }
+    }
+}
+
+fn verdicts(results: &[ClaimResult], claim: u8) -> Vec<Verdict> {
+    results
+        .iter()
+        .filter(|r| r.claim == claim)
+        .map(|r| r.verdict)
+        .collect()
+}
+
+fn one(results: &[ClaimResult], claim: u8) -> &ClaimResult {
+    let rs: Vec<&ClaimResult> = results.iter().filter(|r| r.claim == claim).collect();
+    assert_eq!(rs.len(), 1, "one result for claim {claim}: {results:#?}");
+    rs[0]
+}
+
+/// PLATO safe and good, DAgger and coaching crashing once the learner acts
+/// and learning slower: claims 1 to 4 hold.
+fn forest_records(a: &[Arm], iterations: usize) -> Vec<IterationRecord> {
+    let mut r = Vec::new();
+    fill(&mut r, &a[0], iterations, |s, i| {
+        (
+            usize::from(i == 2 && s == 1),
+            25.0 + 10.0 * i as f64 + s as f64,
+        )
+    });
+    for arm in &a[1..] {
+        fill(&mut r, arm, iterations, |s, i| {
+            let beta = arm.method.beta(i, iterations);
+            let crashes = (8.0 * (1.0 - beta)).round() as usize + s as usize;
+            (crashes, 10.0 + 5.0 * i as f64 + s as f64)
+        });
+    }
+    r
+}
+
+#[test]
+fn claims_one_to_four_pass_on_records_made_to_hold() {
+    let a = arms("forest", 4, FOREST, "");
+    let results = check_claims(&a, &forest_records(&a, 4));
+    assert_eq!(verdicts(&results, 1), [Verdict::Pass]);
+    assert_eq!(verdicts(&results, 2), [Verdict::Pass, Verdict::Pass]);
+    assert_eq!(verdicts(&results, 3), [Verdict::Pass, Verdict::Pass]);
+    assert_eq!(verdicts(&results, 4), [Verdict::Pass, Verdict::Pass]);
+    // Only the claims that apply to a plain forest experiment.
+    assert!(results.iter().all(|r| r.claim <= 4), "{results:#?}");
+    let c1 = one(&results, 1);
+    // One crash in 3 seeds x 3 iterations of 2 min: 1/9 per 2 min.
+    assert!((c1.numbers[0].interval.mean - 1.0 / 9.0).abs() < 1e-9);
+    assert!(c1.evidence.contains("per 2 min"), "{}", c1.evidence);
+    // MTTFs come with the share of capped flights.
+    let c3 = results.iter().find(|r| r.claim == 3).expect("claim 3");
+    assert!(
+        c3.evidence.contains("% of flights at the cap"),
+        "{}",
+        c3.evidence
+    );
+    assert!(
+        c3.numbers
+            .iter()
+            .take(2)
+            .all(|q| q.capped_fraction == Some(0.0))
+    );
+}
+
+#[test]
+fn claims_one_to_four_fail_when_plato_crashes_and_is_worse() {
+    let a = arms("forest", 4, FOREST, "");
+    let mut r = Vec::new();
+    // PLATO: 3 crashes per iteration, worse and slower than the baselines.
+    fill(&mut r, &a[0], 4, |s, i| {
+        (3 + s as usize, 5.0 + i as f64 + s as f64)
+    });
+    for arm in &a[1..] {
+        // Baselines crash *less* as beta drops.
+        fill(&mut r, arm, 4, |s, i| {
+            let beta = arm.method.beta(i, 4);
+            ((6.0 * beta).round() as usize + s as usize, 40.0 + s as f64)
+        });
+    }
+    let results = check_claims(&a, &r);
+    assert_eq!(verdicts(&results, 1), [Verdict::Fail]);
+    assert_eq!(verdicts(&results, 2), [Verdict::Fail, Verdict::Fail]);
+    assert_eq!(verdicts(&results, 3), [Verdict::Fail, Verdict::Fail]);
+    assert_eq!(verdicts(&results, 4), [Verdict::Fail, Verdict::Fail]);
+}
+
+#[test]
+fn close_calls_are_inconclusive_or_comparable() {
+    let a = arms("forest", 4, FOREST, "");
+    let mut r = Vec::new();
+    // Crash rate mean 2/3 per 2 min but very different between seeds.
+    fill(&mut r, &a[0], 4, |s, _| {
+        (if s == 0 { 2 } else { 0 }, 20.0 + s as f64)
+    });
+    // DAgger within noise of PLATO: comparable (claim 3 passes).
+    fill(&mut r, &a[1], 4, |s, _| {
+        (0, 20.0 + [2.0, -1.5, 0.5][s as usize])
+    });
+    let results = check_claims(&a, &r);
+    assert_eq!(verdicts(&results, 1), [Verdict::Inconclusive]);
+    let c3: Vec<&ClaimResult> = results.iter().filter(|r| r.claim == 3).collect();
+    assert_eq!(c3[0].verdict, Verdict::Pass, "{}", c3[0].evidence);
+    // Coaching has no records at all.
+    assert_eq!(c3[1].verdict, Verdict::NotApplicable);
+    assert!(
+        c3[1].evidence.contains("no records of coaching"),
+        "{}",
+        c3[1].evidence
+    );
+}
+
+#[test]
+fn missing_methods_seeds_and_iterations_are_not_applicable() {
+    // No PLATO, no coaching.
+    let a = arms(
+        "forest",
+        3,
+        "[[methods]]\nkind = \"dagger\"\nschedule = \"one_zero\"\n",
+        "",
+    );
+    let results = check_claims(&a, &[]);
+    for claim in 1..=4 {
+        assert!(
+            verdicts(&results, claim)
+                .iter()
+                .all(|v| *v == Verdict::NotApplicable),
+            "claim {claim}: {results:#?}"
+        );
+    }
+    assert!(one(&results, 1).evidence.contains("no PLATO"));
+    // One seed only: no interval.
+    let a = arms("forest", 4, FOREST, "");
+    let r: Vec<IterationRecord> = forest_records(&a, 4)
+        .into_iter()
+        .filter(|r| r.seed == 0)
+        .collect();
+    let results = check_claims(&a, &r);
+    assert_eq!(verdicts(&results, 1), [Verdict::NotApplicable]);
+    assert!(one(&results, 1).evidence.contains("at least 2 seeds"));
+    // An incomplete run: no final iteration.
+    let r: Vec<IterationRecord> = forest_records(&a, 4)
+        .into_iter()
+        .filter(|r| r.iteration < 3)
+        .collect();
+    let results = check_claims(&a, &r);
+    assert!(
+        verdicts(&results, 3)
+            .iter()
+            .all(|v| *v == Verdict::NotApplicable)
+    );
+    assert!(
+        results
+            .iter()
+            .any(|r| r.evidence.contains("final iteration 3"))
+    );
+}
+
+const SWITCHING_EXTRA: &str =
+    "[trainer.world.Switching]\ncanyon_length = 480.0\nforest_length = 240.0\n";
+
+#[test]
+fn switching_claim_holds_fails_or_is_out_of_reach() {
+    // 2 m/s x 120 s = 240 m per iteration: the forest starts at iteration 2.
+    let a = arms("switching", 4, FOREST, SWITCHING_EXTRA);
+    let mut r = Vec::new();
+    fill(&mut r, &a[0], 4, |s, i| {
+        (usize::from(i == 3 && s == 0), 30.0)
+    });
+    for arm in &a[1..] {
+        fill(&mut r, arm, 4, |s, i| {
+            (if i >= 2 { 6 + s as usize } else { 0 }, 30.0)
+        });
+    }
+    let results = check_claims(&a, &r);
+    assert_eq!(verdicts(&results, 5), [Verdict::Pass, Verdict::Pass]);
+    assert!(
+        results[results.len() - 1]
+            .evidence
+            .contains("iterations 2..=3")
+    );
+    // DAgger crashes no more than PLATO after the switch.
+    let mut r = Vec::new();
+    for arm in &a {
+        fill(&mut r, arm, 4, |s, _| (s as usize, 30.0));
+    }
+    assert_eq!(
+        verdicts(&check_claims(&a, &r), 5),
+        [Verdict::Fail, Verdict::Fail]
+    );
+    // A canyon longer than the whole training flight.
+    let far = "[trainer.world.Switching]\ncanyon_length = 5000.0\n";
+    let a = arms("switching", 4, FOREST, far);
+    let results = check_claims(&a, &r);
+    assert_eq!(verdicts(&results, 5), [Verdict::NotApplicable]);
+    assert!(
+        one(&results, 5)
+            .evidence
+            .contains("never reaches the forest")
+    );
+    // Not a switching world: claim 5 is not listed.
+    let a = arms("forest", 4, FOREST, "");
+    assert!(verdicts(&check_claims(&a, &r), 5).is_empty());
+}
+
+const LAMBDAS: &str = r#"
+[[methods]]
+kind = "plato"
+lambda = 1.0
+
+[[methods]]
+kind = "plato"
+lambda = 10.0
+
+[[methods]]
+kind = "plato"
+lambda = 100.0
+"#;
+
+#[test]
+fn lambda_claim_passes_when_every_lambda_is_close_and_fails_otherwise() {
+    let a = arms("forest", 3, LAMBDAS, "");
+    let mut r = Vec::new();
+    for (k, arm) in a.iter().enumerate() {
+        fill(&mut r, arm, 3, |s, _| (0, 40.0 + 2.0 * k as f64 + s as f64));
+    }
+    let results = check_claims(&a, &r);
+    assert_eq!(verdicts(&results, 6), [Verdict::Pass]);
+    // Claims 3 and 4 need a baseline.
+    assert_eq!(verdicts(&results, 3), [Verdict::NotApplicable]);
+    let mut r = Vec::new();
+    for (k, arm) in a.iter().enumerate() {
+        let base = if k == 2 { 10.0 } else { 40.0 };
+        fill(&mut r, arm, 3, |s, _| (0, base + s as f64 * 0.5));
+    }
+    let c6 = check_claims(&a, &r);
+    let c6 = one(&c6, 6);
+    assert_eq!(c6.verdict, Verdict::Fail);
+    assert!(
+        c6.evidence.contains("fails: plato(lambda=100)"),
+        "{}",
+        c6.evidence
+    );
+    // Below 80 % of the best on average, but too noisy to be significantly
+    // below it: still works.
+    let mut r = Vec::new();
+    for (k, arm) in a.iter().enumerate() {
+        fill(&mut r, arm, 3, |s, _| {
+            let noisy = [10.0, 58.0, 20.0][s as usize];
+            (0, if k == 2 { noisy } else { 40.0 + s as f64 })
+        });
+    }
+    let c6 = check_claims(&a, &r);
+    let c6 = one(&c6, 6);
+    assert_eq!(c6.verdict, Verdict::Pass, "{}", c6.evidence);
+    assert!(c6.evidence.contains("72 % of the best"), "{}", c6.evidence);
+}
+
+const FULL_STATE: &str = r#"
+[[methods]]
+kind = "plato"
+lambda = 10.0
+
+[[methods]]
+kind = "plato"
+lambda = 10.0
+observation = "full_state"
+"#;
+
+#[test]
+fn full_state_claim_passes_fails_and_sees_censoring() {
+    let a = arms("forest", 3, FULL_STATE, "");
+    let with = |obs: f64, full: f64| {
+        let mut r = Vec::new();
+        fill(&mut r, &a[0], 3, |s, _| (0, obs + s as f64));
+        fill(&mut r, &a[1], 3, |s, _| (0, full + 2.0 * s as f64));
+        check_claims(&a, &r)
+    };
+    assert_eq!(one(&with(40.0, 20.0), 7).verdict, Verdict::Pass);
+    assert_eq!(one(&with(20.0, 40.0), 7).verdict, Verdict::Fail);
+    let capped = with(100.0, 100.0);
+    let c7 = one(&capped, 7);
+    assert_eq!(c7.verdict, Verdict::Inconclusive);
+    assert!(c7.evidence.contains("censored"), "{}", c7.evidence);
+    assert_eq!(c7.numbers[0].capped_fraction, Some(1.0));
+    assert!(
+        verdicts(&capped, 6).is_empty(),
+        "one lambda: no lambda claim"
+    );
+}
+
+#[test]
+fn mpc_gps_claim_passes_or_is_inconclusive() {
+    let methods = "[[methods]]\nkind = \"plato\"\nlambda = 10.0\n\n[[methods]]\nkind = \"mpc_gps\"\nlambda = 10.0\nconditions = 2\n";
+    let a = arms("forest", 3, methods, "");
+    let with = |gps: [f64; 3]| {
+        let mut r = Vec::new();
+        fill(&mut r, &a[0], 3, |s, _| (0, 30.0 + s as f64));
+        fill(&mut r, &a[1], 3, |s, _| (0, gps[s as usize]));
+        check_claims(&a, &r)
+    };
+    assert_eq!(one(&with([10.0, 12.0, 11.0]), 8).verdict, Verdict::Pass);
+    assert_eq!(
+        one(&with([10.0, 50.0, 20.0]), 8).verdict,
+        Verdict::Inconclusive
+    );
+    assert_eq!(one(&with([40.0, 41.0, 42.0]), 8).verdict, Verdict::Fail);
+}
+
+#[test]
+fn markdown_table_has_one_escaped_row_per_result() {
+    let a = arms("forest", 4, FOREST, "");
+    let results = check_claims(&a, &forest_records(&a, 4));
+    let md = markdown_table(&results);
+    assert_eq!(md.lines().count(), 2 + results.len());
+    assert!(md.starts_with("| # | claim | subject | verdict | evidence |"));
+    assert!(md.contains("| **PASS** |"));
+    let mut odd = results[0].clone();
+    odd.subject = "a|b".into();
+    assert!(markdown_table(&[odd]).contains("a\\|b"));
+}
+
+fn write_hand_folder(dir: &Path) {
+    let text = toml("forest", 4, FOREST, "");
+    std::fs::write(dir.join(CONFIG_FILE), text).expect("write toml");
+    let a = arms("forest", 4, FOREST, "");
+    records::write_all(dir, &forest_records(&a, 4)).expect("write records");
+}
+
+#[test]
+fn folder_errors_name_the_file() {
+    let dir = scratch("claims-errors");
+    let missing = dir.join("nothing-here");
+    let e = check_dir(&missing).expect_err("missing folder");
+    assert!(matches!(e, ExperimentError::Io { .. }));
+    assert!(e.to_string().contains(JSONL_FILE), "{e}");
+    // Records but no experiment file.
+    let a = arms("forest", 4, FOREST, "");
+    records::write_all(&dir, &forest_records(&a, 4)).expect("write");
+    let e = check_dir(&dir).expect_err("no config");
+    assert!(e.to_string().contains(CONFIG_FILE), "{e}");
+    // A corrupt experiment file.
+    std::fs::write(dir.join(CONFIG_FILE), "name = [").expect("write");
+    let e = check_dir(&dir).expect_err("corrupt toml");
+    assert!(e.to_string().contains(CONFIG_FILE), "{e}");
+    // A corrupt record line before the last.
+    write_hand_folder(&dir);
+    let jsonl = dir.join(JSONL_FILE);
+    let text = std::fs::read_to_string(&jsonl).expect("read");
+    std::fs::write(&jsonl, format!("{{broken\n{text}")).expect("write");
+    let e = check_dir(&dir).expect_err("corrupt records");
+    assert!(e.to_string().contains(JSONL_FILE), "{e}");
+}
+
+#[test]
+fn a_hand_written_folder_is_checked_and_claims_md_written() {
+    let dir = scratch("claims-hand");
+    write_hand_folder(&dir);
+    let report = write_claims(&dir).expect("checked");
+    assert_eq!(report.count(Verdict::Fail), 0, "{}", report.to_text());
+    assert_eq!(report.count(Verdict::Pass), 7);
+    let md = std::fs::read_to_string(dir.join(CLAIMS_FILE)).expect("claims.md");
+    assert_eq!(md, report.to_markdown());
+    assert!(md.contains(&markdown_table(&report.results)));
+    assert!(
+        report.to_text().contains("7 PASS, 0 FAIL"),
+        "{}",
+        report.to_text()
+    );
+}
+
+#[test]
+fn resolved_json_is_enough_without_the_experiment_file() {
+    let dir = scratch("claims-resolved");
+    let a = arms("forest", 4, FOREST, "");
+    records::write_all(&dir, &forest_records(&a, 4)).expect("write");
+    let json = serde_json::to_string_pretty(&a).expect("serialise arms");
+    std::fs::write(dir.join(RESOLVED_FILE), json).expect("write");
+    let report = check_dir(&dir).expect("checked");
+    assert_eq!(report.count(Verdict::Pass), 7, "{}", report.to_text());
+    assert!(report.config_file.ends_with(RESOLVED_FILE));
+    std::fs::write(dir.join(RESOLVED_FILE), "[{\"label\": 3}]").expect("write");
+    let e = check_dir(&dir).expect_err("corrupt json");
+    assert!(e.to_string().contains(RESOLVED_FILE), "{e}");
+}
+
+#[test]
+fn claims_flag_parses_and_is_refused_where_it_would_train() {
+    let a = CliArgs::parse(["--claims", "results/x"]).expect("parses");
+    assert_eq!(a.claims.as_deref(), Some(Path::new("results/x")));
+    let e = a
+        .apply(Experiment::from_toml_str(&tiny_toml(TWO_METHODS), "tiny").expect("valid"))
+        .expect_err("refused");
+    assert!(e.to_string().contains("--claims"), "{e}");
+    assert!(CliArgs::parse(["--claims"]).is_err());
+}
+
+#[test]
+fn a_tiny_run_is_checked_end_to_end() {
+    let dir = scratch("claims-run");
+    let experiment = Experiment::from_toml_str(&tiny_toml(TWO_METHODS), "tiny")
+        .expect("valid")
+        .with_output(&dir);
+    let options = RunOptions {
+        progress: false,
+        save_policies: false,
+        ..RunOptions::default()
+    };
+    run(&experiment, &options).expect("tiny run");
+    let report = write_claims(&dir).expect("checked");
+    assert_eq!(report.records, 2 * 2 * 2);
+    assert!(report.config_file.ends_with(CONFIG_FILE));
+    assert!(report.unknown_methods.is_empty());
+    // PLATO vs DAgger in a forest: claims 1, 2 (DAgger and coaching), 3, 4.
+    let claims: Vec<u8> = report.results.iter().map(|r| r.claim).collect();
+    assert_eq!(claims, [1, 2, 2, 3, 4]);
+    // No coaching arm.
+    assert_eq!(report.results[2].verdict, Verdict::NotApplicable);
+    // The others are decided (2 seeds, complete run).
+    for r in [&report.results[0], &report.results[3], &report.results[4]] {
+        assert_ne!(r.verdict, Verdict::NotApplicable, "{}", report.to_text());
+        assert!(!r.numbers.is_empty());
+    }
+    let md = std::fs::read_to_string(dir.join(CLAIMS_FILE)).expect("claims.md");
+    assert!(md.contains("| 3 |"), "{md}");
+    println!("{}", report.to_text());
+}
