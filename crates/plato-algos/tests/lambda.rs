@@ -44,9 +44,12 @@ fn lambda_stays_within_bounds_and_ignores_non_finite_costs() {
     assert_eq!(a.update(7.0, 1.0, f64::INFINITY), 7.0);
 }
 
+/// Breaks one field of the settings.
+type Breaker = fn(&mut LambdaAdaptation);
+
 #[test]
 fn invalid_settings_are_refused_by_name() {
-    let cases: [(fn(&mut LambdaAdaptation), &str); 4] = [
+    let cases: [(Breaker, &str); 4] = [
         (|a| a.cost_rise = -0.1, "LambdaAdaptation::cost_rise"),
         (|a| a.rate = 0.0, "LambdaAdaptation::rate"),
         (|a| a.lambda_min = 0.0, "LambdaAdaptation::lambda_min"),
