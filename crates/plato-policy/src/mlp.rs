@@ -59,6 +59,16 @@ impl<const NU: usize> Normalisation<NU> {
 /// See the [crate documentation](crate) for the exact function, loss and
 /// parameter layout.
 ///
+/// # Non-finite values
+/// [`act`](Policy::act) and the Jacobian methods return
+/// [`PolicyError::NonFinite`] whenever any intermediate value is NaN or
+/// infinite: the whitened observation (`what = "whitened observation"`),
+/// any layer's pre-activation (`what = "pre-activation"`, index counted over
+/// all layers' units from the first hidden layer), the mean (`"policy
+/// mean"`) or the Jacobian (`"jacobian"`). (ReLU maps NaN to 0, so an
+/// overflow inside the network would otherwise come out as a finite but
+/// meaningless mean.) The checks cost one pass per layer and do not allocate.
+///
 /// # Threading and allocation
 /// [`act`](Policy::act) and [`mean_jacobian`](Self::mean_jacobian) take
 /// `&self` and use a per-thread scratch buffer (a `thread_local!`
@@ -386,7 +396,19 @@ impl<const NU: usize> GaussianMlp<NU> {
 
     /// Single-sample forward pass; `buf` holds `[x0 | a_1 | ... | a_L]`
     /// afterwards. Returns the raw-unit mean.
-    fn forward_into(&self, observation: &[f64], buf: &mut [f64]) -> SVector<f64, NU> {
+    ///
+    /// # Errors
+    /// [`PolicyError::NonFinite`] with `what = "whitened observation"` if a
+    /// whitened input overflows, or `what = "pre-activation"` if a
+    /// pre-activation of any layer is not finite (index counted over all
+    /// layers' units from the first hidden layer, output layer last). ReLU
+    /// maps NaN to 0, so without these checks an overflow inside the network
+    /// could come out as a finite, meaningless mean.
+    fn forward_into(
+        &self,
+        observation: &[f64],
+        buf: &mut [f64],
+    ) -> Result<SVector<f64, NU>, PolicyError> {
         let d = self.observation_dim;
         let (x0, _) = buf.split_at_mut(d);
         for (((x, o), m), s) in x0
@@ -396,6 +418,12 @@ impl<const NU: usize> GaussianMlp<NU> {
             .zip(&self.norm.input_inv_std)
         {
             *x = (o - m) * s;
+        }
+        if let Some(index) = first_non_finite(x0) {
+            return Err(PolicyError::NonFinite {
+                what: "whitened observation",
+                index,
+            });
         }
         let n_layers = self.sizes.len() - 1;
         let mut start = 0;
@@ -408,6 +436,12 @@ impl<const NU: usize> GaussianMlp<NU> {
             let x = &done[start..];
             let z = &mut rest[..fan_out];
             affine(w, b, x, z);
+            if let Some(i) = first_non_finite(z) {
+                return Err(PolicyError::NonFinite {
+                    what: "pre-activation",
+                    index: start + fan_in - d + i,
+                });
+            }
             if l + 1 < n_layers {
                 let act = self.config.activation;
                 z.iter_mut().for_each(|v| *v = act.apply(*v));
@@ -415,9 +449,9 @@ impl<const NU: usize> GaussianMlp<NU> {
             start += fan_in;
         }
         let y = &buf[start..start + NU];
-        SVector::<f64, NU>::from_fn(|k, _| {
+        Ok(SVector::<f64, NU>::from_fn(|k, _| {
             self.norm.output_mean[k] + self.norm.output_std[k] * y[k]
-        })
+        }))
     }
 
     fn finish_action(&self, mean: SVector<f64, NU>) -> Result<GaussianAction<NU>, PolicyError> {
@@ -492,7 +526,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         let act = self.config.activation;
         let mean = with_scratch(fwd + max_wt + 2 * NU * max_w, |buf| {
             let (acts, rest) = buf.split_at_mut(fwd);
-            let mean = self.forward_into(observation, acts);
+            let mean = self.forward_into(observation, acts)?;
             let (wt, rest) = rest.split_at_mut(max_wt);
             let (ga, gb) = rest.split_at_mut(NU * max_w);
             // Reverse mode for all NU outputs at once: g_k = ∂ŷ_k/∂z_l for
@@ -547,8 +581,8 @@ impl<const NU: usize> GaussianMlp<NU> {
                     out[j * NU + k] = sk * gv * is;
                 }
             }
-            mean
-        });
+            Ok(mean)
+        })?;
         if let Some(index) = out.iter().position(|v| !v.is_finite()) {
             return Err(PolicyError::NonFinite {
                 what: "jacobian",
@@ -631,6 +665,18 @@ impl<const NU: usize> GaussianMlp<NU> {
     }
 }
 
+/// Index of the first NaN or infinite entry. The common all-finite case is
+/// one branch-free pass (`v * 0` is NaN exactly for non-finite `v`).
+#[inline]
+fn first_non_finite(v: &[f64]) -> Option<usize> {
+    let probe = v.iter().fold(0.0, |acc, x| acc + x * 0.0);
+    if probe == 0.0 {
+        None
+    } else {
+        v.iter().position(|x| !x.is_finite())
+    }
+}
+
 fn effective_std(std: f64, mean: f64) -> f64 {
     if std.is_finite() && std > ZERO_STD_RELATIVE * mean.abs().max(1.0) {
         std
@@ -648,7 +694,7 @@ impl<const NU: usize> Policy<NU> for GaussianMlp<NU> {
         self.check_observation(observation)?;
         let mean = with_scratch(self.forward_len(), |buf| {
             self.forward_into(observation, buf)
-        });
+        })?;
         self.finish_action(mean)
     }
 }

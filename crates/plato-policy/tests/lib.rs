@@ -4,6 +4,7 @@ mod strategies;
 
 mod dataset;
 mod errors;
+mod finiteness;
 mod gradients;
 mod io;
 mod learning;
