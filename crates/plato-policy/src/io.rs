@@ -3,7 +3,9 @@
 use std::path::Path;
 
 use nalgebra::{SMatrix, SVector};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use serde_json::{Map, Value};
 
 use crate::config::MAX_OBSERVATION_DIM;
 use crate::mlp::{Normalisation, layer_layout};
@@ -14,14 +16,8 @@ pub const FORMAT_NAME: &str = "plato-policy/gaussian-mlp";
 /// The model file format version this build writes and reads.
 pub const FORMAT_VERSION: u64 = 1;
 
-#[derive(Deserialize)]
-struct Header {
-    format: String,
-    version: u64,
-}
-
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// The on-disk layout (serialised as a JSON object with these field names).
+#[derive(Serialize)]
 struct ModelFile {
     format: String,
     version: u64,
@@ -44,10 +40,60 @@ fn corrupt(msg: impl Into<String>) -> PolicyError {
 }
 
 fn all_finite(what: &str, v: &[f64]) -> Result<(), PolicyError> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(corrupt(format!("{what} has a non-finite entry")))
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(corrupt(format!("field `{what}[{i}]` is not finite"))),
+    }
+}
+
+/// Every scale must be a normal positive number (at least
+/// `f64::MIN_POSITIVE`), so that its reciprocal is finite.
+fn all_normal_positive(what: &str, v: &[f64]) -> Result<(), PolicyError> {
+    match v.iter().position(|x| !(x.is_normal() && *x > 0.0)) {
+        None => Ok(()),
+        Some(i) => Err(corrupt(format!(
+            "field `{what}[{i}]` = {:e}: expected a finite scale >= {:e} (positive, not subnormal)",
+            v[i],
+            f64::MIN_POSITIVE
+        ))),
+    }
+}
+
+/// Removes field `name` from `map` and deserialises it; errors name the field.
+fn take<T: DeserializeOwned>(map: &mut Map<String, Value>, name: &str) -> Result<T, PolicyError> {
+    let value = map
+        .remove(name)
+        .ok_or_else(|| corrupt(format!("missing field `{name}`")))?;
+    serde_json::from_value(value).map_err(|e| corrupt(format!("field `{name}`: {e}")))
+}
+
+impl ModelFile {
+    /// Reads the fields one by one so that every error names its field.
+    /// The `format` and `version` fields have already been removed and checked.
+    fn from_map(
+        format: String,
+        version: u64,
+        mut map: Map<String, Value>,
+    ) -> Result<Self, PolicyError> {
+        let file = Self {
+            format,
+            version,
+            action_dim: take(&mut map, "action_dim")?,
+            observation_dim: take(&mut map, "observation_dim")?,
+            config: take(&mut map, "config")?,
+            normalised: take(&mut map, "normalised")?,
+            input_mean: take(&mut map, "input_mean")?,
+            input_std: take(&mut map, "input_std")?,
+            output_mean: take(&mut map, "output_mean")?,
+            output_std: take(&mut map, "output_std")?,
+            precision_scale: take(&mut map, "precision_scale")?,
+            covariance: take(&mut map, "covariance")?,
+            parameters: take(&mut map, "parameters")?,
+        };
+        match map.keys().next() {
+            Some(extra) => Err(corrupt(format!("unknown field `{extra}`"))),
+            None => Ok(file),
+        }
     }
 }
 
@@ -80,26 +126,33 @@ impl<const NU: usize> GaussianMlp<NU> {
     ///
     /// # Errors
     /// [`PolicyError::Format`] for invalid JSON, a wrong format name, missing
-    /// or extra fields, inconsistent sizes or non-finite numbers;
+    /// or extra fields, inconsistent sizes, non-finite numbers, or a scale
+    /// (`input_std`, `output_std`) that is not a normal positive number (zero
+    /// and subnormal scales are refused because their reciprocal overflows);
+    /// the message names the field (e.g. ``field `version`: invalid value``);
     /// [`PolicyError::UnsupportedVersion`] for another version;
     /// [`PolicyError::DimensionMismatch`] if the file's action dimension is
     /// not `NU`.
     pub fn from_json(json: &str) -> Result<Self, PolicyError> {
-        let header: Header =
-            serde_json::from_str(json).map_err(|e| corrupt(format!("not a model file: {e}")))?;
-        if header.format != FORMAT_NAME {
+        let value: Value =
+            serde_json::from_str(json).map_err(|e| corrupt(format!("not JSON: {e}")))?;
+        let Value::Object(mut map) = value else {
+            return Err(corrupt("not a model file: expected a JSON object"));
+        };
+        let format: String = take(&mut map, "format")?;
+        if format != FORMAT_NAME {
             return Err(corrupt(format!(
-                "format is {:?}, expected {FORMAT_NAME:?}",
-                header.format
+                "field `format` is {format:?}, expected {FORMAT_NAME:?}"
             )));
         }
-        if header.version != FORMAT_VERSION {
+        let version: u64 = take(&mut map, "version")?;
+        if version != FORMAT_VERSION {
             return Err(PolicyError::UnsupportedVersion {
-                found: header.version,
+                found: version,
                 supported: FORMAT_VERSION,
             });
         }
-        let f: ModelFile = serde_json::from_str(json).map_err(|e| corrupt(e.to_string()))?;
+        let f = ModelFile::from_map(format, version, map)?;
         if f.action_dim != NU {
             return Err(PolicyError::DimensionMismatch {
                 what: "model file action_dim (NU)",
@@ -109,13 +162,13 @@ impl<const NU: usize> GaussianMlp<NU> {
         }
         if f.observation_dim == 0 || f.observation_dim > MAX_OBSERVATION_DIM {
             return Err(corrupt(format!(
-                "observation_dim {} outside 1..=1048576",
+                "field `observation_dim` = {}: expected 1..=1048576",
                 f.observation_dim
             )));
         }
         f.config
             .validate()
-            .map_err(|e| corrupt(format!("config: {e}")))?;
+            .map_err(|e| corrupt(format!("field `config`: {e}")))?;
         let d = f.observation_dim;
         for (what, v, len) in [
             ("input_mean", &f.input_mean, d),
@@ -126,17 +179,19 @@ impl<const NU: usize> GaussianMlp<NU> {
         ] {
             if v.len() != len {
                 return Err(corrupt(format!(
-                    "{what} has length {}, expected {len}",
+                    "field `{what}` has length {}, expected {len}",
                     v.len()
                 )));
             }
             all_finite(what, v)?;
         }
-        if f.input_std.iter().chain(&f.output_std).any(|s| *s <= 0.0) {
-            return Err(corrupt("a normalisation scale is not positive"));
-        }
+        all_normal_positive("input_std", &f.input_std)?;
+        all_normal_positive("output_std", &f.output_std)?;
         if !(f.precision_scale.is_finite() && f.precision_scale > 0.0) {
-            return Err(corrupt("precision_scale is not positive and finite"));
+            return Err(corrupt(format!(
+                "field `precision_scale` = {:e}: expected a finite value > 0",
+                f.precision_scale
+            )));
         }
         let mut sizes = Vec::with_capacity(f.config.hidden.len() + 2);
         sizes.push(d);
@@ -145,7 +200,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         let (offsets, n_params) = layer_layout(&sizes);
         if f.parameters.len() != n_params {
             return Err(corrupt(format!(
-                "parameters has length {}, expected {n_params} for this architecture",
+                "field `parameters` has length {}, expected {n_params} for this architecture",
                 f.parameters.len()
             )));
         }
@@ -170,7 +225,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         };
         model
             .set_covariance(covariance)
-            .map_err(|_| corrupt("covariance is not symmetric positive definite"))?;
+            .map_err(|_| corrupt("field `covariance` is not symmetric positive definite"))?;
         Ok(model)
     }
 

@@ -208,3 +208,75 @@ proptest::proptest! {
         }
     }
 }
+
+/// A model file edited as a JSON value: `edit` changes one field.
+fn edited(m: &GaussianMlp<4>, edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(&m.to_json()).unwrap();
+    edit(&mut v);
+    serde_json::to_string(&v).unwrap()
+}
+
+fn format_message(r: Result<GaussianMlp<4>, PolicyError>) -> String {
+    match r {
+        Err(PolicyError::Format(msg)) => msg,
+        other => panic!("expected a Format error, got {other:?}"),
+    }
+}
+
+/// Load errors name the offending field, briefly (no byte offsets into a
+/// 70 kB line).
+#[test]
+fn load_errors_name_the_field() {
+    let (m, _) = trained();
+    let cases: [(&str, serde_json::Value, &str); 5] = [
+        ("version", serde_json::json!(-1), "field `version`"),
+        ("version", serde_json::json!("1"), "field `version`"),
+        (
+            "observation_dim",
+            serde_json::json!(2.5),
+            "field `observation_dim`",
+        ),
+        ("input_std", serde_json::json!("wide"), "field `input_std`"),
+        (
+            "config",
+            serde_json::json!({"hidden": -3}),
+            "field `config`",
+        ),
+    ];
+    for (field, value, expected) in cases {
+        let json = edited(&m, |v| v[field] = value.clone());
+        let msg = format_message(GaussianMlp::<4>::from_json(&json));
+        assert!(msg.contains(expected), "{field} = {value}: {msg}");
+        assert!(!msg.contains("column"), "{msg}");
+        assert!(msg.len() < 200, "{msg}");
+    }
+    let json = edited(&m, |v| {
+        v.as_object_mut().unwrap().remove("precision_scale");
+    });
+    let msg = format_message(GaussianMlp::<4>::from_json(&json));
+    assert!(msg.contains("precision_scale"), "{msg}");
+    let json = edited(&m, |v| v["colour"] = serde_json::json!(3));
+    let msg = format_message(GaussianMlp::<4>::from_json(&json));
+    assert!(msg.contains("colour"), "{msg}");
+}
+
+/// A zero, subnormal or non-finite input scale would make the whitened
+/// observation infinite (`1 / 5e-324 = inf`): refused at load, naming the
+/// field and the entry.
+#[test]
+fn degenerate_input_std_is_refused_at_load() {
+    let (m, _) = trained();
+    for bad in [5e-324, 1e-310, 0.0, -0.0, -1.0] {
+        let json = edited(&m, |v| v["input_std"][2] = serde_json::json!(bad));
+        let msg = format_message(GaussianMlp::<4>::from_json(&json));
+        assert!(msg.contains("input_std[2]"), "{bad}: {msg}");
+    }
+    let json = edited(&m, |v| v["output_std"][1] = serde_json::json!(0.0));
+    let msg = format_message(GaussianMlp::<4>::from_json(&json));
+    assert!(msg.contains("output_std[1]"), "{msg}");
+    // The smallest normal scale is accepted.
+    let json = edited(&m, |v| {
+        v["input_std"][2] = serde_json::json!(f64::MIN_POSITIVE)
+    });
+    assert!(GaussianMlp::<4>::from_json(&json).is_ok());
+}
