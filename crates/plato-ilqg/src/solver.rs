@@ -2,16 +2,21 @@
 
 use std::time::Instant;
 
-use nalgebra::{Cholesky, SMatrix, SVector};
+use nalgebra::{SMatrix, SVector};
 use plato_dynamics::Dynamics;
 use serde::{Deserialize, Serialize};
 
-use crate::boxqp::{box_qp, masked_hessian};
-use crate::config::{IlqgConfig, RegularisationKind};
+use crate::config::IlqgConfig;
 use crate::controller::LinearGaussianController;
 use crate::cost::{Cost, StageExpansion, TerminalExpansion};
 use crate::error::IlqgError;
-use crate::prior::{KlPrior, gaussian_kl, prior_penalty, prior_penalty_expansion, spd_inverse};
+#[path = "backward.rs"]
+mod backward;
+#[path = "forward.rs"]
+mod forward;
+use backward::Backward;
+
+use crate::prior::{KlPrior, gaussian_kl, spd_inverse};
 
 /// Why a solve stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -260,36 +265,6 @@ pub struct Ilqg<const NX: usize, const NDX: usize, const NU: usize> {
     started: Option<Instant>,
     pub(crate) budget_override: Option<usize>,
     pub(crate) reg_override: Option<f64>,
-}
-
-/// `add + a b` by column axpys into a copy of `add` (one pass, no
-/// temporaries; vectorises well at these sizes).
-#[inline(always)]
-fn mul_add<const R: usize, const K: usize, const C: usize>(
-    add: &SMatrix<f64, R, C>,
-    a: &SMatrix<f64, R, K>,
-    b: &SMatrix<f64, K, C>,
-) -> SMatrix<f64, R, C> {
-    let mut out = *add;
-    for j in 0..C {
-        let mut col = [0.0f64; R];
-        col.copy_from_slice(out.column(j).as_slice());
-        for k in 0..K {
-            let s = b[(k, j)];
-            let ak = a.column(k);
-            for (c, v) in col.iter_mut().zip(ak.as_slice()) {
-                *c += v * s;
-            }
-        }
-        out.column_mut(j).as_mut_slice().copy_from_slice(&col);
-    }
-    out
-}
-
-enum Backward {
-    Ok,
-    Indefinite(usize),
-    NonFinite(usize),
 }
 
 impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
@@ -784,269 +759,5 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             sum += m;
         }
         sum / self.horizon as f64
-    }
-
-    /// Rolls out `u_t = clamp(ū_t + α k_t + K_t (x_t ⊖ x̄_t))` into the trial
-    /// buffers, with derivatives if `fused`; returns the objective and the
-    /// first knot with a non-finite value.
-    ///
-    /// With `α = 0` (warm starts), a knot whose state and control equal the
-    /// nominal ones bit for bit reuses the nominal Jacobians and next state
-    /// when those are known to belong to that pair (`jac_valid`): the
-    /// dynamics are deterministic, so this is exact.
-    fn forward<D, C, P>(
-        &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
-        alpha: f64,
-        fused: bool,
-    ) -> (f64, Option<usize>)
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: Cost<NX, NDX, NU> + ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        let lower = dynamics.control_lower();
-        let upper = dynamics.control_upper();
-        let lambda = self.lambda;
-        let mut total: f64 = 0.0;
-        let mut task = 0.0;
-        let mut jacobians = 0;
-        self.sol.stats.rollouts += 1;
-        self.t_states[0] = self.x0;
-        let mut on_nominal = alpha == 0.0;
-        for t in 0..self.horizon {
-            let x = self.t_states[t];
-            let mut u = self.sol.controls[t];
-            if alpha != 0.0 {
-                u += self.sol.feedforward[t] * alpha;
-            }
-            // On the nominal state the feedback term is exactly zero (skip
-            // `difference`, whose round-off could break the reuse below).
-            // At knot 0 of a warm start the measured `x0` generally differs
-            // from the shifted plan's first state: feedback applies there too.
-            let same_state = x == self.sol.states[t];
-            if !same_state {
-                let dx = dynamics.difference(&self.sol.states[t], &x);
-                u += self.sol.gains[t] * dx;
-            }
-            let u = u.sup(&lower).inf(&upper);
-            self.t_controls[t] = u;
-            on_nominal = on_nominal && same_state && self.jac_valid[t] && u == self.sol.controls[t];
-            let (l, p, next) = if fused {
-                let next = if on_nominal {
-                    self.t_fx[t] = self.fx[t];
-                    self.t_fu[t] = self.fu[t];
-                    self.sol.states[t + 1]
-                } else {
-                    jacobians += 1;
-                    dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t])
-                };
-                let e = &mut self.t_exp[t];
-                let l = cost.stage_expansion(t, &x, &u, e);
-                let p = match prior.term(t) {
-                    Some(term) => prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e),
-                    None => 0.0,
-                };
-                (l, p, next)
-            } else {
-                let next = if on_nominal {
-                    self.sol.states[t + 1]
-                } else {
-                    dynamics.step(&x, &u)
-                };
-                let l = cost.stage_cost(t, &x, &u);
-                let p = match prior.term(t) {
-                    Some(term) => prior_penalty(dynamics, &term, lambda, &x, &u),
-                    None => 0.0,
-                };
-                (l, p, next)
-            };
-            task += l;
-            total += l + p;
-            if !(total.is_finite() && next.iter().all(|v| v.is_finite())) {
-                self.sol.stats.jacobian_evaluations += jacobians;
-                return (f64::INFINITY, Some(t));
-            }
-            self.t_states[t + 1] = next;
-        }
-        self.sol.stats.jacobian_evaluations += jacobians;
-        let xt = &self.t_states[self.horizon];
-        let lf = if fused {
-            cost.terminal_expansion(xt, &mut self.t_term)
-        } else {
-            cost.terminal_cost(xt)
-        };
-        task += lf;
-        total += lf;
-        self.t_task_cost = task;
-        self.t_derivatives = fused;
-        if !total.is_finite() {
-            return (f64::INFINITY, Some(self.horizon));
-        }
-        (total, None)
-    }
-
-    /// Derivatives of the trial plan (after a simulation-only trial).
-    fn trial_derivatives<D, C, P>(&mut self, dynamics: &D, cost: &C, prior: &P)
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: Cost<NX, NDX, NU> + ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        let lambda = self.lambda;
-        for t in 0..self.horizon {
-            let x = self.t_states[t];
-            let u = self.t_controls[t];
-            dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t]);
-            let e = &mut self.t_exp[t];
-            cost.stage_expansion(t, &x, &u, e);
-            if let Some(term) = prior.term(t) {
-                prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e);
-            }
-        }
-        self.sol.stats.jacobian_evaluations += self.horizon;
-        cost.terminal_expansion(&self.t_states[self.horizon], &mut self.t_term);
-    }
-
-    /// Derivatives of the nominal plan, in place.
-    fn nominal_derivatives<D, C, P>(&mut self, dynamics: &D, cost: &C, prior: &P)
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: Cost<NX, NDX, NU> + ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        self.t_states.copy_from_slice(&self.sol.states);
-        self.t_controls.copy_from_slice(&self.sol.controls);
-        self.trial_derivatives(dynamics, cost, prior);
-        let (cost_value, task) = (self.cost, self.task_cost);
-        self.t_task_cost = task;
-        self.t_derivatives = true;
-        self.accept_trial(cost_value);
-    }
-
-    /// Riccati sweep with the box QP; writes the `b_*` buffers and `dv1`,
-    /// `dv2`.
-    fn backward<D>(&mut self, dynamics: &D) -> Backward
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-    {
-        let lower = dynamics.control_lower();
-        let upper = dynamics.control_upper();
-        let mu = self.reg;
-        let kind = self.config.regularisation.kind;
-        let qp_cfg = self.config.box_qp;
-        let mut vx = self.term.lx;
-        let mut vxx = self.term.lxx;
-        let mut dv1 = 0.0;
-        let mut dv2 = 0.0;
-        let mut qp_iterations = 0;
-        let mut clamped_count = 0;
-        for t in (0..self.horizon).rev() {
-            let fx = &self.fx[t];
-            let fu = &self.fu[t];
-            let e = &self.exp[t];
-            // nalgebra's `tr_mul` is slow at these sizes: transpose once and
-            // use the (vectorised) column-axpy products.
-            let fxt = fx.transpose();
-            let fut = fu.transpose();
-            let qu = e.lu + fut * vx;
-            let vu = vxx * fu;
-            let quu = mul_add(&e.luu, &fut, &vu);
-            let qux = mul_add(&e.lux, &vu.transpose(), fx);
-            if !quu.iter().all(|v| v.is_finite()) {
-                return Backward::NonFinite(t);
-            }
-            let (quu_r, qux_r) = if mu > 0.0 {
-                match kind {
-                    RegularisationKind::Control => {
-                        (quu + SMatrix::<f64, NU, NU>::identity() * mu, qux)
-                    }
-                    RegularisationKind::State => (quu + fut * fu * mu, qux + fut * fx * mu),
-                }
-            } else {
-                (quu, qux)
-            };
-            let u = &self.sol.controls[t];
-            let lo = lower - u;
-            let hi = upper - u;
-            let Some(qp) = box_qp(&quu_r, &qu, &lo, &hi, &self.sol.feedforward[t], &qp_cfg) else {
-                return Backward::Indefinite(t);
-            };
-            qp_iterations += qp.iterations;
-            let k = qp.x;
-            // Feedback only on free dimensions strictly inside the box: a
-            // free control sitting on its bound can only move inwards, so a
-            // linear feedback on it would be clamped in the forward pass and
-            // the local model would credit corrections that cannot happen
-            // (first-order ascent). Such dimensions keep their feed-forward
-            // step `k` but get no feedback; the gains of the others are
-            // computed on the reduced free subspace.
-            let mut feedback = qp.free;
-            for i in 0..NU {
-                if feedback[i] && (u[i] <= lower[i] || u[i] >= upper[i]) {
-                    feedback[i] = false;
-                }
-            }
-            let factor = if feedback == qp.free {
-                qp.factor
-            } else {
-                match Cholesky::new(masked_hessian(&quu_r, &feedback)) {
-                    Some(c) => c,
-                    None => return Backward::Indefinite(t),
-                }
-            };
-            let mut rhs = qux_r;
-            let mut clamped = [false; NU];
-            for i in 0..NU {
-                if !feedback[i] {
-                    clamped[i] = true;
-                    clamped_count += 1;
-                    for j in 0..NDX {
-                        rhs[(i, j)] = 0.0;
-                    }
-                }
-            }
-            let gain = -factor.solve(&rhs);
-            // Value update with the unregularised Q terms:
-            // Vx = Qx + Kᵀ (Quu k + Qu) + Quxᵀ k,
-            // Vxx = Qxx + Kᵀ Quu K + Kᵀ Qux + Quxᵀ K = Qxx + Z + Zᵀ with
-            // Z = Kᵀ (½ Quu K + Qux).
-            let quu_k = quu * k;
-            if t > 0 {
-                // (The value at knot 0 is never used.)
-                let qx = e.lx + fxt * vx;
-                let qxx = mul_add(&e.lxx, &fxt, &(vxx * fx));
-                let gt = gain.transpose();
-                vx = qx + gt * (quu_k + qu) + qux.transpose() * k;
-                let z = gt * mul_add(&qux, &(quu * 0.5), &gain);
-                vxx = qxx;
-                for c in 0..NDX {
-                    for r in 0..NDX {
-                        vxx[(r, c)] += z[(r, c)] + z[(c, r)];
-                    }
-                }
-            }
-            dv1 += k.dot(&qu);
-            dv2 += k.dot(&quu_k);
-            self.b_gains[t] = gain;
-            self.b_ff[t] = k;
-            self.b_clamped[t] = clamped;
-            self.b_quu[t] = quu;
-            self.b_quu_reg[t] = quu_r;
-        }
-        if !(dv1.is_finite() && dv2.is_finite() && vxx.iter().all(|v| v.is_finite())) {
-            // Locate the first knot with a non-finite expansion for the error.
-            let knot = (0..self.horizon)
-                .find(|&t| !self.b_ff[t].iter().all(|v| v.is_finite()))
-                .unwrap_or(0);
-            return Backward::NonFinite(knot);
-        }
-        self.dv1 = dv1;
-        self.dv2 = dv2;
-        self.sol.stats.box_qp_iterations = qp_iterations;
-        self.sol.stats.clamped = clamped_count;
-        Backward::Ok
     }
 }

@@ -201,6 +201,106 @@ proptest! {
     }
 }
 
+/// `m` rescaled to spectral radius exactly `rho`; with `all_modes`, first
+/// replaced by its orthogonal QR factor, so that every eigenvalue has
+/// modulus `rho` (the hardest case: every pair of modes grows like ρ²).
+fn with_spectral_radius(m: SMatrix<f64, N, N>, rho: f64, all_modes: bool) -> SMatrix<f64, N, N> {
+    let m = if all_modes { m.qr().q() } else { m };
+    let radius = m
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    m * (rho / radius)
+}
+
+/// Largest relative gain error `max_t max|K_t − K*_t| / max|K*_t|` of one
+/// exact iteration against the reference Riccati recursion, on the open-loop
+/// unstable system `x₊ = A x + B u` with `ρ(A) = rho` (zero references, so
+/// the nominal plan stays at the origin and only the gains are non-trivial).
+fn unstable_gain_error(
+    a: SMatrix<f64, N, N>,
+    b: SMatrix<f64, N, M>,
+    q: SMatrix<f64, N, N>,
+    r: SMatrix<f64, M, M>,
+    qf: SMatrix<f64, N, N>,
+    horizon: usize,
+) -> f64 {
+    let sys = crate::systems::LinearSystem::<N, M>::unbounded(a, b, SVector::zeros());
+    let (xr, ur, x0) = (SVector::zeros(), SVector::zeros(), SVector::zeros());
+    let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
+    let mut solver = Ilqg::<N, N, M>::new(horizon, exact_config()).unwrap();
+    let sol = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+    let stages = vec![LqStage::tracking(&q, &r, &xr, &ur); horizon];
+    let ric = riccati(&sys, &stages, &qf, &xr);
+    (0..horizon)
+        .map(|t| rel_diff(&sol.gains[t], &ric.gains[t]))
+        .fold(0.0, f64::max)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Open-loop unstable systems (spectral radius up to 1.3) over long
+    /// horizons (up to 200 knots): the feedback gains stay within a relative
+    /// 1e-9 of the (symmetrised) Riccati recursion at every knot. Without
+    /// symmetrising `Qxx`, `Quu` and `Vxx`, the antisymmetric rounding error
+    /// of `fxᵀ V fx` grows like ρ² per knot and the gains drift (2.5e-6 at
+    /// ρ = 1.3, T = 50).
+    #[test]
+    fn unstable_long_horizon_gains_equal_riccati(
+        m in matrix::<N, N>(1.0),
+        b in matrix::<N, M>(1.0),
+        q in spd::<N>(1.0, 0.1),
+        r in spd::<M>(1.0, 0.1),
+        qf in spd::<N>(2.0, 1.0),
+        rho in 1.0f64..1.3,
+        horizon in 50usize..=200,
+        all_modes in any::<bool>(),
+    ) {
+        let a = with_spectral_radius(m, rho, all_modes);
+        let err = unstable_gain_error(a, b, q, r, qf, horizon);
+        prop_assert!(err < 1e-9, "relative gain error {:e} at rho {}, T {}", err, rho, horizon);
+    }
+}
+
+/// The corners of the range above, deterministic: ρ = 1.15 and 1.3 at
+/// T = 50, 100 and 200.
+#[test]
+fn unstable_gains_at_the_range_corners() {
+    // Fixed pseudo-random entries in [-1, 1].
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    let m = SMatrix::<f64, N, N>::from_fn(|_, _| next());
+    let b = SMatrix::<f64, N, M>::from_fn(|_, _| next());
+    let l = SMatrix::<f64, N, N>::from_fn(|_, _| next());
+    let q = l * l.transpose() + SMatrix::identity() * 0.1;
+    let lr = SMatrix::<f64, M, M>::from_fn(|_, _| next());
+    let r = lr * lr.transpose() + SMatrix::identity() * 0.1;
+    let qf = q * 2.0 + SMatrix::identity();
+    let mut worst = (0.0, 0.0, 0);
+    for rho in [1.15, 1.3] {
+        for horizon in [50, 100, 200] {
+            let a = with_spectral_radius(m, rho, true);
+            let err = unstable_gain_error(a, b, q, r, qf, horizon);
+            println!("rho {rho} T {horizon}: relative gain error {err:e}");
+            if err.is_nan() || err > worst.0 {
+                worst = (err, rho, horizon);
+            }
+        }
+    }
+    let (err, rho, horizon) = worst;
+    assert!(
+        err < 1e-9,
+        "relative gain error {err:e} at rho {rho}, T {horizon}"
+    );
+}
+
 #[test]
 fn termination_reports_max_iterations_and_stepwise_use_matches_solve() {
     let sys = crate::systems::LinearSystem::<2, 1>::unbounded(

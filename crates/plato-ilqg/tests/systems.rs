@@ -163,8 +163,10 @@ pub fn riccati<const N: usize, const M: usize>(
     for t in (0..t_len).rev() {
         let s = &stages[t];
         let pc = p * cd + px;
-        let qxx = s.lxx + a.transpose() * p * a;
-        let quu = s.luu + b.transpose() * p * b;
+        // Symmetrised: rounding makes `Aᵀ P A` slightly asymmetric, and on an
+        // unstable system an antisymmetric error grows like ρ(A)² per knot.
+        let qxx = symmetric(&(s.lxx + a.transpose() * p * a));
+        let quu = symmetric(&(s.luu + b.transpose() * p * b));
         let qux = s.lux + b.transpose() * p * a;
         let qx = s.lx + a.transpose() * pc;
         let qu = s.lu + b.transpose() * pc;
@@ -172,8 +174,7 @@ pub fn riccati<const N: usize, const M: usize>(
         let inv = quu.try_inverse().expect("Quu invertible");
         let k = -inv * qux;
         let kk = -inv * qu;
-        let pn = qxx + qux.transpose() * k;
-        p = (pn + pn.transpose()) * 0.5;
+        p = symmetric(&(qxx + qux.transpose() * k));
         px = qx + qux.transpose() * kk;
         c = q0 + 0.5 * qu.dot(&kk);
         gains[t] = k;
@@ -188,6 +189,11 @@ pub fn riccati<const N: usize, const M: usize>(
         px0: px,
         c0: c,
     }
+}
+
+/// `(m + mᵀ) / 2`.
+pub fn symmetric<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    (m + m.transpose()) * 0.5
 }
 
 /// Largest absolute difference relative to the largest magnitude of `b`.
