@@ -8,6 +8,17 @@ use crate::geometry::{Obstacle, WallBox};
 use crate::scene::{StreamingConfig, TrackPoint};
 use crate::track::{Layout, Streamer, mix, unit_f64};
 
+/// Largest number of segments of a canyon's centre line, counted from the
+/// first lead-in segment (2,097,152: about 1.05e6 m at the default 0.5 m
+/// segments). The canyon ends after its last segment: further along x there
+/// are no walls, and the centre line keeps the last joint's y with heading 0
+/// (see [`CanyonConfig`]). This bounds the time and memory of any query,
+/// wherever the vehicle is.
+pub const MAX_CANYON_SEGMENTS: i64 = 1 << 21;
+
+/// Largest number of straight lead-in segments.
+const MAX_LEAD_IN_SEGMENTS: i64 = 1 << 20;
+
 /// Segments between two stored generator checkpoints.
 const CHECKPOINT_EVERY: i64 = 64;
 
@@ -20,6 +31,17 @@ const CHECKPOINT_EVERY: i64 = 64;
 /// mitred offsets of the centre line at ±`width / 2` (so the free width
 /// measured perpendicular to every segment is exactly `width`), each
 /// segment a solid box of `wall_thickness` behind the offset line.
+///
+/// The canyon is long but finite: its centre line has at most
+/// [`MAX_CANYON_SEGMENTS`] segments including the lead-in (at the default
+/// 0.5 m segments it ends beyond x = 740 km, at least
+/// `MAX_CANYON_SEGMENTS · segment_length · cos(max_heading) − lead_in`).
+/// Past its last segment there are no walls and
+/// [`track_point`](crate::Scene::track_point) returns the last joint's y
+/// with heading 0, so the cost of every query is bounded wherever the
+/// vehicle is (a query beyond the stored checkpoints walks at most that many
+/// segments once; [`advance`](crate::Scene::advance) stores checkpoints so
+/// queries near the vehicle are cheap).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct CanyonConfig {
@@ -37,7 +59,8 @@ pub struct CanyonConfig {
     pub max_heading_change: f64,
     /// Bound of |heading| relative to +x (rad), default pi/4, allowed (0, 1.5].
     pub max_heading: f64,
-    /// Straight lead-in before x = 0 (m), default 5, allowed [0, 1e3].
+    /// Straight lead-in before x = 0 (m), default 5, allowed [0, 1e3] and
+    /// at most `2^20 · segment_length` (half of [`MAX_CANYON_SEGMENTS`]).
     pub lead_in: f64,
     /// Seed of the generator.
     pub seed: u64,
@@ -123,6 +146,16 @@ impl CanyonConfig {
             false,
             "[0, 1e3] m",
         )?;
+        if self.lead_in / self.segment_length > MAX_LEAD_IN_SEGMENTS as f64 {
+            return Err(WorldError::InvalidParameter {
+                field: "CanyonConfig::segment_length",
+                value: self.segment_length,
+                allowed: format!(
+                    "[lead_in / {MAX_LEAD_IN_SEGMENTS} = {}, 100] m (at most {MAX_LEAD_IN_SEGMENTS} lead-in segments)",
+                    self.lead_in / MAX_LEAD_IN_SEGMENTS as f64
+                ),
+            });
+        }
         self.streaming.validate()
     }
 }
@@ -148,6 +181,9 @@ pub(crate) struct CanyonGen {
     seed: u64,
     /// Section end: segments start at joints with x < end_x.
     end_x: f64,
+    /// Segments start at joints with index k < k_end (so that there are at
+    /// most [`MAX_CANYON_SEGMENTS`] including the lead-in).
+    k_end: i64,
     checkpoints: Vec<Joint>,
 }
 
@@ -184,6 +220,7 @@ impl CanyonGen {
             max_heading: cfg.max_heading,
             seed,
             end_x,
+            k_end: MAX_CANYON_SEGMENTS - n_lead,
             checkpoints: vec![first],
         }
     }
@@ -217,14 +254,23 @@ impl CanyonGen {
         }
     }
 
-    /// Extends the stored checkpoints until they pass `x` (m).
+    /// Whether a segment starts at joint `j`.
+    fn has_segment(&self, j: &Joint) -> bool {
+        j.c.x < self.end_x && j.k < self.k_end
+    }
+
+    /// Extends the stored checkpoints until they pass `x` (m) or reach the
+    /// last joint (never beyond joint `k_end`).
     pub fn extend_checkpoints(&mut self, x: f64) {
         loop {
             let mut j = *self.checkpoints.last().expect("first checkpoint");
-            if j.c.x >= x || j.c.x >= self.end_x {
+            if j.c.x >= x || !self.has_segment(&j) {
                 return;
             }
             for _ in 0..CHECKPOINT_EVERY {
+                if j.k >= self.k_end {
+                    break;
+                }
                 let h = self.heading(j.k, j.prev_heading);
                 j = self.next_joint(&j, h);
             }
@@ -233,14 +279,16 @@ impl CanyonGen {
     }
 
     /// Walks segments starting from the last checkpoint before `x_from`,
-    /// calling `f` for each existing segment until it returns false.
-    fn walk(&self, x_from: f64, mut f: impl FnMut(&SegmentView) -> bool) {
+    /// calling `f` for each existing segment until it returns false. Returns
+    /// the joint where the walk stopped (the last joint if `f` never
+    /// returned false).
+    fn walk(&self, x_from: f64, mut f: impl FnMut(&SegmentView) -> bool) -> Joint {
         let i = self.checkpoints.partition_point(|j| j.c.x < x_from);
         let mut j = self.checkpoints[i.saturating_sub(1)];
         let mut h = self.heading(j.k, j.prev_heading);
-        while j.c.x < self.end_x {
+        while self.has_segment(&j) {
             let next = self.next_joint(&j, h);
-            let next_h = if next.c.x < self.end_x {
+            let next_h = if self.has_segment(&next) {
                 self.heading(next.k, h)
             } else {
                 h
@@ -252,11 +300,12 @@ impl CanyonGen {
                 end: next.c,
             };
             if !f(&view) {
-                return;
+                return j;
             }
             j = next;
             h = next_h;
         }
+        j
     }
 
     /// Mitred wall points at a joint between headings `a` and `b`:
@@ -294,7 +343,7 @@ impl CanyonGen {
     /// wall first).
     pub fn obstacles_in(&self, x_min: f64, x_max: f64, out: &mut Vec<Obstacle>) {
         let reach = self.reach();
-        self.walk(x_min - reach, |s| {
+        let _ = self.walk(x_min - reach, |s| {
             if s.joint.c.x > x_max + reach {
                 return false;
             }
@@ -319,9 +368,7 @@ impl CanyonGen {
             };
         }
         let mut result = None;
-        let mut last_y = first.c.y;
-        self.walk(x, |s| {
-            last_y = s.end.y;
+        let last = self.walk(x, |s| {
             if s.end.x > x {
                 let frac = (x - s.joint.c.x) / (s.end.x - s.joint.c.x);
                 let y = s.joint.c.y + frac.clamp(0.0, 1.0) * (s.end.y - s.joint.c.y);
@@ -335,7 +382,7 @@ impl CanyonGen {
             }
         });
         result.unwrap_or(TrackPoint {
-            y: last_y,
+            y: last.c.y,
             heading: 0.0,
         })
     }

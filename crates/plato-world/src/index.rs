@@ -51,6 +51,17 @@ struct Candidate {
     near: f64,
 }
 
+/// A query sphere is valid with a finite centre and a finite radius `>= 0`
+/// (invalid queries report a collision, see [`crate::Scene::signed_distance`]).
+#[inline]
+fn valid_query(centre: &Vector3<f64>, radius: f64) -> bool {
+    centre.x.is_finite()
+        && centre.y.is_finite()
+        && centre.z.is_finite()
+        && radius.is_finite()
+        && radius >= 0.0
+}
+
 #[inline(always)]
 fn node_bounds(node: &BvhNode) -> ([f64; 3], [f64; 3]) {
     let lo = node.mins();
@@ -185,7 +196,7 @@ impl ObstacleIndex {
     /// an exhaustive depth-first pass over the boxes containing it returns
     /// the deepest penetration.
     pub fn signed_distance(&self, centre: &Vector3<f64>, radius: f64) -> SignedDistance {
-        if !(centre.x.is_finite() && centre.y.is_finite() && centre.z.is_finite()) {
+        if !valid_query(centre, radius) {
             return SignedDistance {
                 distance: f64::NEG_INFINITY,
                 gradient: Vector3::z(),
@@ -240,7 +251,7 @@ impl ObstacleIndex {
 
     /// See [`crate::Scene::collides`].
     pub fn collides(&self, centre: &Vector3<f64>, radius: f64) -> bool {
-        if !(centre.x.is_finite() && centre.y.is_finite() && centre.z.is_finite()) {
+        if !valid_query(centre, radius) {
             return true;
         }
         if centre.z <= radius {

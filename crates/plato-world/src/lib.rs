@@ -101,7 +101,7 @@ pub mod sensors;
 pub mod switching;
 mod track;
 
-pub use canyon::{Canyon, CanyonConfig};
+pub use canyon::{Canyon, CanyonConfig, MAX_CANYON_SEGMENTS};
 pub use error::WorldError;
 pub use forest::{Forest, ForestConfig};
 pub use geometry::{Obstacle, VerticalCylinder, WallBox};

@@ -3,7 +3,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{WorldError, check_non_negative};
+use crate::error::{WorldError, check_range};
 use crate::geometry::Obstacle;
 
 /// Signed distance between a query sphere and the scene.
@@ -37,11 +37,12 @@ pub struct RayHit {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct StreamingConfig {
-    /// Distance kept behind the vehicle (m), default 10.
+    /// Distance kept behind the vehicle (m), default 10, allowed [0, 1e6].
     pub behind: f64,
-    /// Distance generated ahead of the vehicle (m), default 40.
+    /// Distance generated ahead of the vehicle (m), default 40, allowed
+    /// [0, 1e6].
     pub ahead: f64,
-    /// Granularity of window updates (m), default 10.
+    /// Granularity of window updates (m), default 10, allowed (0, 1e6].
     pub chunk: f64,
 }
 
@@ -56,16 +57,35 @@ impl Default for StreamingConfig {
 }
 
 impl StreamingConfig {
-    /// Checks the fields: `behind >= 0`, `ahead >= 0`, `chunk > 0`
-    /// (at most 1e6 m each).
+    /// Largest allowed value of each field (m).
+    pub const MAX_LENGTH: f64 = 1e6;
+
+    /// Checks the fields: `behind` and `ahead` in `[0, 1e6]` m, `chunk` in
+    /// `(0, 1e6]` m ([`StreamingConfig::MAX_LENGTH`]). The error names the
+    /// field and the allowed range; nothing is generated before this check.
     pub fn validate(&self) -> Result<(), WorldError> {
-        check_non_negative("StreamingConfig::behind", self.behind, "[0, inf) m")?;
-        check_non_negative("StreamingConfig::ahead", self.ahead, "[0, inf) m")?;
-        crate::error::check_range(
+        let max = Self::MAX_LENGTH;
+        check_range(
+            "StreamingConfig::behind",
+            self.behind,
+            0.0,
+            max,
+            false,
+            "[0, 1e6] m",
+        )?;
+        check_range(
+            "StreamingConfig::ahead",
+            self.ahead,
+            0.0,
+            max,
+            false,
+            "[0, 1e6] m",
+        )?;
+        check_range(
             "StreamingConfig::chunk",
             self.chunk,
             0.0,
-            1e6,
+            max,
             true,
             "(0, 1e6] m",
         )
@@ -100,11 +120,16 @@ pub trait Scene {
     ///
     /// Penetration depth inside overlapping obstacles is the deepest single
     /// obstacle's (the minimum over obstacles of their signed distances).
-    /// A non-finite centre returns distance `-inf` and gradient +z.
+    /// A non-finite centre, or a `radius` that is NaN, infinite or
+    /// negative (not a sphere), returns distance `-inf` and gradient +z: an
+    /// invalid query reads as a failure (penetration), never as a NaN
+    /// distance or as free space.
     fn signed_distance(&self, centre: &Vector3<f64>, radius: f64) -> SignedDistance;
 
     /// Whether the sphere of `radius` (m) at `centre` touches or penetrates
-    /// an obstacle or the ground (distance <= 0). Non-finite centres collide.
+    /// an obstacle or the ground (distance <= 0). Non-finite centres and
+    /// NaN, infinite or negative radii collide (see
+    /// [`Scene::signed_distance`]).
     fn collides(&self, centre: &Vector3<f64>, radius: f64) -> bool;
 
     /// Closest hit of the ray `origin + t direction`, `0 <= t <= max_distance`

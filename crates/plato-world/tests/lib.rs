@@ -4,6 +4,7 @@ mod canyon;
 mod config;
 mod distance;
 mod forest;
+mod limits;
 mod pictures;
 mod rays;
 mod reference;
