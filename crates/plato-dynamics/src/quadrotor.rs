@@ -68,15 +68,17 @@
 //!
 //! # Robustness
 //!
-//! [`Dynamics::step`] never returns NaN or infinity for finite input:
-//! controls are clamped into the motor box (NaN → `motor_speed_min`), the
-//! input quaternion is renormalised (an all-zero one is replaced by the
-//! identity), and positions, velocities and angular velocities are saturated
+//! [`Dynamics::step`] never returns NaN or infinity for a finite input state
+//! with a nonzero quaternion: controls are clamped into the motor box (NaN →
+//! `motor_speed_min`), the input quaternion is renormalised, and positions, velocities and angular velocities are saturated
 //! componentwise at [`POSITION_LIMIT`], [`VELOCITY_LIMIT`] and
 //! [`ANGULAR_VELOCITY_LIMIT`] (far outside any flight envelope, where the
 //! model is meaningless anyway). Non-finite state components propagate to the
-//! output; use [`Quadrotor::validate_state`] or [`Quadrotor::try_step`] to get
-//! an error instead.
+//! output, and so does an all-zero quaternion, which has no orientation (no
+//! normalisation of it is meaningful): the step returns a NaN orientation
+//! (and NaN velocities and Jacobians), which callers count as a failure like
+//! any non-finite state. Use [`Quadrotor::validate_state`],
+//! [`Quadrotor::try_step`] or [`try_state_from_parts`] to get an error instead.
 //!
 //! # Jacobians
 //!
@@ -166,6 +168,10 @@ pub fn angular_velocity(x: &State) -> Vector3<f64> {
 
 /// Assemble a state from position (m, world), orientation (body to world),
 /// linear velocity (m/s, world) and angular velocity (rad/s, body).
+///
+/// The quaternion is stored as given. A `UnitQuaternion` built with
+/// `new_unchecked` from a zero quaternion gives a state that
+/// [`Dynamics::step`] maps to NaN; [`try_state_from_parts`] checks instead.
 pub fn state_from_parts(
     p: &Vector3<f64>,
     q: &UnitQuaternion<f64>,
@@ -181,6 +187,56 @@ pub fn state_from_parts(
     x.fixed_rows_mut::<3>(index::VELOCITY).copy_from(v);
     x.fixed_rows_mut::<3>(index::ANGULAR_VELOCITY).copy_from(w);
     x
+}
+
+/// Checked [`state_from_parts`] from a raw quaternion `q = (w, x, y, z)`
+/// (any nonzero scale; it is normalised, its sign kept).
+///
+/// # Errors
+/// [`DynamicsError::InvalidState`] for a non-finite component, a component
+/// beyond the saturation limits, or a zero quaternion (see
+/// [`Quadrotor::validate_state`]).
+pub fn try_state_from_parts(
+    p: &Vector3<f64>,
+    q: &Vector4<f64>,
+    v: &Vector3<f64>,
+    w: &Vector3<f64>,
+) -> Result<State, DynamicsError> {
+    let mut x = state_at_rest(p);
+    x.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(q);
+    x.fixed_rows_mut::<3>(index::VELOCITY).copy_from(v);
+    x.fixed_rows_mut::<3>(index::ANGULAR_VELOCITY).copy_from(w);
+    checked_state(&x)
+}
+
+/// The checks of [`Quadrotor::validate_state`] (they need no parameters).
+fn checked_state(x: &State) -> Result<State, DynamicsError> {
+    if x.iter().any(|c| !c.is_finite()) {
+        return Err(DynamicsError::InvalidState {
+            reason: "a component is not finite",
+        });
+    }
+    if position(x).amax() > POSITION_LIMIT {
+        return Err(DynamicsError::InvalidState {
+            reason: "a position component exceeds POSITION_LIMIT (1e9 m)",
+        });
+    }
+    if velocity(x).amax() > VELOCITY_LIMIT {
+        return Err(DynamicsError::InvalidState {
+            reason: "a velocity component exceeds VELOCITY_LIMIT (1e3 m/s)",
+        });
+    }
+    if angular_velocity(x).amax() > ANGULAR_VELOCITY_LIMIT {
+        return Err(DynamicsError::InvalidState {
+            reason: "an angular velocity component exceeds ANGULAR_VELOCITY_LIMIT (1e3 rad/s)",
+        });
+    }
+    let q = so3::normalize(&orientation_wxyz(x)).ok_or(DynamicsError::InvalidState {
+        reason: "the orientation quaternion (state indices 3..7) is zero and has no orientation",
+    })?;
+    let mut out = *x;
+    out.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&q);
+    Ok(out)
 }
 
 /// A level vehicle at rest at position `p` (metres).
@@ -594,33 +650,11 @@ impl Quadrotor {
     /// etc.) and a nonzero quaternion. Returns a copy with the quaternion
     /// normalised (a non-unit but nonzero quaternion is accepted and scaled to
     /// unit norm; its sign is kept).
+    ///
+    /// # Errors
+    /// [`DynamicsError::InvalidState`] naming what is wrong.
     pub fn validate_state(&self, x: &State) -> Result<State, DynamicsError> {
-        if x.iter().any(|c| !c.is_finite()) {
-            return Err(DynamicsError::InvalidState {
-                reason: "a component is not finite",
-            });
-        }
-        if position(x).amax() > POSITION_LIMIT {
-            return Err(DynamicsError::InvalidState {
-                reason: "a position component exceeds POSITION_LIMIT (1e9 m)",
-            });
-        }
-        if velocity(x).amax() > VELOCITY_LIMIT {
-            return Err(DynamicsError::InvalidState {
-                reason: "a velocity component exceeds VELOCITY_LIMIT (1e3 m/s)",
-            });
-        }
-        if angular_velocity(x).amax() > ANGULAR_VELOCITY_LIMIT {
-            return Err(DynamicsError::InvalidState {
-                reason: "an angular velocity component exceeds ANGULAR_VELOCITY_LIMIT (1e3 rad/s)",
-            });
-        }
-        let q = so3::normalize(&orientation_wxyz(x)).ok_or(DynamicsError::InvalidState {
-            reason: "the orientation quaternion is zero and cannot be normalised",
-        })?;
-        let mut out = *x;
-        out.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&q);
-        Ok(out)
+        checked_state(x)
     }
 
     /// [`Dynamics::step`] with checked input: the state must pass
@@ -674,12 +708,10 @@ impl Quadrotor {
             s[index::ANGULAR_VELOCITY + i] = s[index::ANGULAR_VELOCITY + i]
                 .clamp(-ANGULAR_VELOCITY_LIMIT, ANGULAR_VELOCITY_LIMIT);
         }
+        // A NaN or all-zero quaternion has no orientation: NaN, which the
+        // step propagates (see the module docs).
         let q = orientation_wxyz(&s);
-        let qn = if q.iter().any(|c| c.is_nan()) {
-            q
-        } else {
-            so3::normalize(&q).unwrap_or(Vector4::new(1.0, 0.0, 0.0, 0.0))
-        };
+        let qn = so3::normalize(&q).unwrap_or(Vector4::repeat(f64::NAN));
         s.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&qn);
         s
     }

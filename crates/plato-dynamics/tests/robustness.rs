@@ -1,9 +1,10 @@
 //! Bad input gives errors or saturated, finite results, never NaN.
 
 use crate::strategies::{any_finite, flight_state, motors};
-use nalgebra::{SMatrix, Vector3};
+use nalgebra::{SMatrix, Vector3, Vector4};
 use plato_dynamics::quadrotor::{
     ANGULAR_VELOCITY_LIMIT, Control, State, VELOCITY_LIMIT, orientation_wxyz, state_at_rest,
+    try_state_from_parts,
 };
 use plato_dynamics::{Dynamics, DynamicsError, Quadrotor, QuadrotorParams};
 use proptest::prelude::*;
@@ -19,11 +20,13 @@ fn finite_control() -> impl Strategy<Value = Control> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(512))]
 
-    /// Any finite state (huge magnitudes, zero or denormal quaternions) and
-    /// any finite controls, at the longest allowed control period: the step
-    /// and its Jacobians are finite.
+    /// Any finite state (huge magnitudes, denormal quaternions; not the
+    /// all-zero quaternion, which has no orientation) and any finite
+    /// controls, at the longest allowed control period: the step and its
+    /// Jacobians are finite.
     #[test]
     fn finite_input_never_gives_nan(x in finite_state(), u in finite_control(), long in any::<bool>()) {
+        prop_assume!(orientation_wxyz(&x) != nalgebra::Vector4::zeros());
         let dt = if long { 1.0 } else { 0.03 };
         let quad = Quadrotor::new(QuadrotorParams { dt, ..QuadrotorParams::default() }).unwrap();
         let y = quad.step(&x, &u);
@@ -128,15 +131,45 @@ fn nan_control_means_motor_off_in_step() {
     assert_eq!(y, quad.step(&x, &off));
 }
 
-/// A zero quaternion (finite but meaningless) is read as the identity.
+/// A zero quaternion (finite but without any orientation) is never read as
+/// some orientation: the checked constructors reject it naming the
+/// quaternion, and the unchecked step returns a non-finite state (a failure
+/// for every caller that checks finiteness) instead of silently levelling
+/// the vehicle.
 #[test]
-fn zero_quaternion_steps_as_identity() {
+fn zero_quaternion_is_an_error_or_a_non_finite_step() {
     let quad = Quadrotor::hummingbird();
-    let level = state_at_rest(&Vector3::zeros());
-    let mut zero = level;
+    let mut zero = state_at_rest(&Vector3::new(1.0, 2.0, 3.0));
     zero.fixed_rows_mut::<4>(3).fill(0.0);
+    assert!(
+        reason(quad.validate_state(&zero).unwrap_err())
+            .contains("quaternion (state indices 3..7) is zero")
+    );
+    assert!(quad.try_step(&zero, &quad.hover_control()).is_err());
+    let (p, v, w) = (
+        Vector3::new(1.0, 2.0, 3.0),
+        Vector3::new(0.5, 0.0, 0.0),
+        Vector3::zeros(),
+    );
+    let err = try_state_from_parts(&p, &Vector4::zeros(), &v, &w).unwrap_err();
+    assert!(reason(err).contains("quaternion"));
+    assert!(try_state_from_parts(&p, &Vector4::new(1.0, 0.0, 0.0, f64::NAN), &v, &w).is_err());
+    // A scaled quaternion is normalised, its sign kept.
+    let x = try_state_from_parts(&p, &Vector4::new(0.0, 0.0, 0.0, -3.0), &v, &w).unwrap();
+    assert_eq!(orientation_wxyz(&x), Vector4::new(0.0, 0.0, 0.0, -1.0));
+    assert_eq!(x, quad.validate_state(&x).unwrap());
+
     let u = Control::new(500.0, 400.0, 450.0, 420.0);
-    assert_eq!(quad.step(&zero, &u), quad.step(&level, &u));
+    let y = quad.step(&zero, &u);
+    assert!(orientation_wxyz(&y).iter().all(|c| c.is_nan()), "{y}");
+    let mut fx = SMatrix::<f64, 12, 12>::zeros();
+    let mut fu = SMatrix::<f64, 12, 4>::zeros();
+    let yj = quad.step_with_jacobians(&zero, &u, &mut fx, &mut fu);
+    assert!(yj.iter().any(|c| c.is_nan()));
+    // A tiny but nonzero quaternion is still an orientation.
+    let mut tiny = zero;
+    tiny[3] = 1e-300;
+    assert!(quad.step(&tiny, &u).iter().all(|c| c.is_finite()));
 }
 
 /// The corners of the saturation envelope at the longest control period.
