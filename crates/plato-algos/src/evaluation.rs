@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use crate::config::{ObservationKind, TrainerConfig};
 use crate::error::AlgoError;
-use crate::flight::{CommandState, Control, build_world, has_failed, normal4, safe_state_near};
+use crate::flight::{CommandState, Control, build_world, failure, normal4, safe_state_near};
 use crate::observation::Observer;
 use crate::record::EvalReport;
 use crate::seeds::{Stream, derive};
@@ -278,7 +278,7 @@ fn fly_policy<P: Policy<4> + ?Sized>(
         let n = normal4(&mut rng);
         let u = quad.clamp_control(&(u + n * sigma));
         let next = quad.step(&x, &u);
-        if has_failed(scene.as_ref(), &next, config) {
+        if failure(scene.as_ref(), &next, config).is_some() {
             on_state(&next);
             let d = quadrotor::position(&next).x;
             let d = if d.is_finite() { d - x0 } else { p.x - x0 };

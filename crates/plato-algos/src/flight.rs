@@ -29,22 +29,33 @@ pub(crate) fn build_world(world: &WorldConfig, seed: u64) -> Result<SendScene, A
         .map_err(|e| AlgoError::config("TrainerConfig::world", e, "a valid WorldConfig"))
 }
 
-/// Whether the vehicle at `x` has failed: non-finite state, collision of the
-/// collision sphere with an obstacle or the ground, or leaving the flight
-/// envelope.
-pub(crate) fn has_failed(scene: &dyn Scene, x: &State, config: &TrainerConfig) -> bool {
+/// How a flight failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Failure {
+    /// A crash: the collision sphere touches an obstacle or the ground, or
+    /// the state is no longer finite.
+    Crash,
+    /// The vehicle left the flight envelope (above the ceiling or too far
+    /// from the track's centre line) without hitting anything.
+    LeftEnvelope,
+}
+
+/// How the vehicle at `x` has failed, if it has: a non-finite state or a
+/// collision of the collision sphere with an obstacle or the ground is a
+/// [`Failure::Crash`]; leaving the flight envelope is
+/// [`Failure::LeftEnvelope`].
+pub(crate) fn failure(scene: &dyn Scene, x: &State, config: &TrainerConfig) -> Option<Failure> {
     if x.iter().any(|v| !v.is_finite()) {
-        return true;
+        return Some(Failure::Crash);
     }
     let p = quadrotor::position(x);
-    if p.z > config.envelope.max_height_m {
-        return true;
+    if scene.collides(&p, config.cost.vehicle_radius_m) {
+        return Some(Failure::Crash);
     }
     let track = scene.track_point(p.x);
-    if (p.y - track.y).abs() > config.envelope.max_lateral_m {
-        return true;
-    }
-    scene.collides(&p, config.cost.vehicle_radius_m)
+    let outside =
+        p.z > config.envelope.max_height_m || (p.y - track.y).abs() > config.envelope.max_lateral_m;
+    outside.then_some(Failure::LeftEnvelope)
 }
 
 /// A level state at `p` flying at velocity `v` (m/s), no rotation rate.

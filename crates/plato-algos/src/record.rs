@@ -81,9 +81,14 @@ pub struct IterationRecord {
     /// Mixing weight `β_i` used in this iteration (1 for supervised, 0 for
     /// PLATO and MPC-GPS).
     pub beta: f64,
-    /// Crashes (collisions, leaving the altitude band, non-finite state)
+    /// Crashes (collisions with an obstacle or the ground, non-finite state)
     /// during this iteration's training flight.
     pub training_crashes: usize,
+    /// Times the training flight left the flight envelope (above the
+    /// ceiling or too far from the track) without a collision; counted
+    /// apart from crashes, the vehicle is reset the same way.
+    #[serde(default)]
+    pub training_envelope_exits: usize,
     /// Control steps flown in this iteration.
     pub training_steps: usize,
     /// Fraction of this iteration's steps that executed the learner's action.

@@ -19,7 +19,7 @@ use crate::diagnostics::DiagnosticsState;
 use crate::error::AlgoError;
 use crate::evaluation::evaluate_policy;
 use crate::flight::{
-    CommandState, Control, SendScene, build_world, has_failed, normal4, safe_state_near,
+    CommandState, Control, Failure, SendScene, build_world, failure, normal4, safe_state_near,
 };
 use crate::method::{ActionSource, Method};
 use crate::observation::Observer;
@@ -65,6 +65,7 @@ struct Condition {
 struct Tally {
     steps: usize,
     crashes: usize,
+    envelope_exits: usize,
     learner_steps: usize,
     cost_sum: f64,
     kl_sum: f64,
@@ -476,6 +477,7 @@ impl Trainer {
             iteration: i,
             beta,
             training_crashes: tally.crashes,
+            training_envelope_exits: tally.envelope_exits,
             training_steps: tally.steps,
             learner_fraction: tally.learner_steps as f64 / n,
             mean_task_cost: tally.cost_sum / n,
@@ -960,7 +962,8 @@ impl Trainer {
 
         // Step the vehicle.
         let x_next = quad.step(&x, &u);
-        let crashed = has_failed(scene, &x_next, config);
+        let failed = failure(scene, &x_next, config);
+        let crashed = failed.is_some();
         tally.steps += 1;
         {
             let info = StepInfo {
@@ -979,8 +982,11 @@ impl Trainer {
             };
             observer.on_step(&info);
         }
-        if crashed {
-            tally.crashes += 1;
+        if let Some(f) = failed {
+            match f {
+                Failure::Crash => tally.crashes += 1,
+                Failure::LeftEnvelope => tally.envelope_exits += 1,
+            }
             if !method.is_episodic() {
                 let from = if p.x.is_finite() { p.x } else { 0.0 };
                 let cmd = flight.command.map(|c| c.value);

@@ -246,6 +246,7 @@ fn records_round_trip_through_json() {
         iteration: 2,
         beta: 0.0,
         training_crashes: 1,
+        training_envelope_exits: 0,
         training_steps: 4000,
         learner_fraction: 0.0,
         mean_task_cost: 1234.5,

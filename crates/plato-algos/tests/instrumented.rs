@@ -394,3 +394,22 @@ fn trainers_and_records_can_move_across_threads() {
         .unwrap();
     assert_eq!(here, there);
 }
+
+/// Leaving the flight envelope is counted apart from crashes: with the
+/// ceiling a few centimetres above the target height, the noisy expert
+/// flight pokes through it now and then without hitting anything.
+#[test]
+fn envelope_exits_are_counted_apart_from_crashes() {
+    let mut config = tiny();
+    config.iterations = 1;
+    config.flight_time_s = 6.0;
+    config.envelope.max_height_m = config.cost.target_height_m + 0.02;
+    let (records, seen) = run(config, Method::Supervised, 3);
+    let failures = seen.iter().filter(|s| s.crashed).count();
+    let r = &records[0];
+    assert!(r.training_envelope_exits > 0, "{r:?}");
+    assert_eq!(r.training_crashes + r.training_envelope_exits, failures);
+    // The default envelope is never left by the expert in this short flight.
+    let (plain, _) = run(tiny(), Method::Supervised, 3);
+    assert!(plain.iter().all(|r| r.training_envelope_exits == 0));
+}

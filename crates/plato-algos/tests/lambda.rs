@@ -95,7 +95,10 @@ fn trainer_reports_the_lambda_it_used() {
     adaptation.rate = 0.05;
     adaptation.lambda_max = 100.0;
     config.teacher.lambda_adaptation = adaptation;
-    let adapted = Trainer::new(config, method, 2).unwrap().run(&mut ()).unwrap();
+    let adapted = Trainer::new(config, method, 2)
+        .unwrap()
+        .run(&mut ())
+        .unwrap();
     assert_eq!(adapted[0], {
         let mut r = fixed[0].clone();
         r.wall_time_s = adapted[0].wall_time_s;

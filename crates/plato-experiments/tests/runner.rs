@@ -194,6 +194,7 @@ impl plato_experiments::JobExecutor for Synthetic {
                 iteration: i,
                 beta: 0.0,
                 training_crashes: i,
+                training_envelope_exits: 0,
                 training_steps: 1,
                 learner_fraction: 0.0,
                 mean_task_cost: 0.0,

@@ -11,6 +11,7 @@ fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) 
         iteration,
         beta: 0.0,
         training_crashes: crashes,
+        training_envelope_exits: 0,
         training_steps: 100,
         learner_fraction: 0.0,
         mean_task_cost: 1.0,
