@@ -20,12 +20,19 @@
 //!   same kind of reference) on training states and on the learner's own
 //!   flights. A learner that imitates well where the teacher flies but badly
 //!   where it flies itself is suffering the distribution shift that DAgger
-//!   removes by flying the learner.
+//!   removes by flying the learner;
+//! * **label against the expert MPC** (PLATO with
+//!   [`label_from_teacher_plan`](crate::TeacherConfig::label_from_teacher_plan)):
+//!   the label solved from the teacher's plan against a shadow expert MPC
+//!   that keeps its own receding-horizon warm start (stepped at every such
+//!   step, not executed). The label gap above is measured within the label's
+//!   own local optimum; this one shows when the teacher's plan led the label
+//!   into another one (e.g. the other side of a tree, the learner's choice).
 
 use nalgebra::Vector3;
 use plato_dynamics::quadrotor::{self, State};
 use plato_dynamics::{Dynamics, Quadrotor};
-use plato_ilqg::{Ilqg, IlqgConfig};
+use plato_ilqg::{Ilqg, IlqgConfig, Mpc, MpcConfig};
 use plato_policy::GaussianMlp;
 use serde::{Deserialize, Serialize};
 
@@ -122,6 +129,10 @@ pub struct DiagnosticsReport {
     pub learner_gap_own_states_rad_s: f64,
     /// Mean flight time of the learner's own flights, s.
     pub own_flight_time_s: f64,
+    /// Measured steps whose label came from the teacher's plan.
+    pub label_vs_expert_samples: usize,
+    /// Mean gap of those labels to the shadow expert MPC's mean, rad/s.
+    pub label_vs_expert_mpc_rad_s: f64,
 }
 
 /// Running sums of one iteration.
@@ -137,6 +148,8 @@ pub(crate) struct DiagnosticsTally {
     pub(crate) learner_own_gap: f64,
     pub(crate) own_flights: usize,
     pub(crate) own_flight_time_s: f64,
+    pub(crate) label_vs_expert_samples: usize,
+    pub(crate) label_vs_expert_gap: f64,
 }
 
 impl DiagnosticsTally {
@@ -156,6 +169,8 @@ impl DiagnosticsTally {
             learner_samples_own_states: self.learner_own_samples,
             learner_gap_own_states_rad_s: mean(self.learner_own_gap, self.learner_own_samples),
             own_flight_time_s: mean(self.own_flight_time_s, self.own_flights),
+            label_vs_expert_samples: self.label_vs_expert_samples,
+            label_vs_expert_mpc_rad_s: mean(self.label_vs_expert_gap, self.label_vs_expert_samples),
         }
     }
 }
@@ -165,6 +180,7 @@ impl DiagnosticsTally {
 pub(crate) struct DiagnosticsState {
     config: DiagnosticsConfig,
     solver: Ilqg<13, 12, 4>,
+    shadow: Mpc<13, 12, 4>,
     plan: Vec<Control>,
     pub(crate) tally: DiagnosticsTally,
 }
@@ -175,22 +191,47 @@ impl DiagnosticsState {
     pub(crate) fn new(
         config: DiagnosticsConfig,
         horizon: usize,
-        solver: IlqgConfig,
+        mpc: MpcConfig,
     ) -> Result<Self, AlgoError> {
+        let invalid = |e| AlgoError::config("TrainerConfig::diagnostics", e, "a valid IlqgConfig");
         let solver = Ilqg::new(
             horizon,
             IlqgConfig {
                 max_iterations: config.reference_iterations,
-                ..solver
+                ..mpc.solver
             },
         )
-        .map_err(|e| AlgoError::config("TrainerConfig::diagnostics", e, "a valid IlqgConfig"))?;
+        .map_err(invalid)?;
+        let shadow = Mpc::new(horizon, mpc).map_err(invalid)?;
         Ok(Self {
             config,
             solver,
+            shadow,
             plan: Vec::with_capacity(horizon),
             tally: DiagnosticsTally::default(),
         })
+    }
+
+    /// Steps the shadow expert MPC at `x` and, at measured steps, compares
+    /// `label_mean` (solved from the teacher's plan) with its mean.
+    pub(crate) fn shadow_expert(
+        &mut self,
+        quad: &Quadrotor,
+        cost: &TaskCost<'_>,
+        x: &State,
+        step: usize,
+        label_mean: &Control,
+    ) {
+        let expert = self.shadow.step(quad, cost, &(), 0.0, x);
+        if self.samples_step(step) && expert.mean.iter().all(|v| v.is_finite()) {
+            self.tally.label_vs_expert_samples += 1;
+            self.tally.label_vs_expert_gap += (label_mean - expert.mean).norm();
+        }
+    }
+
+    /// Drops the shadow expert's warm start (after a crash reset).
+    pub(crate) fn reset_shadow(&mut self) {
+        self.shadow.reset();
     }
 
     /// Whether training step `step` of an iteration is measured.

@@ -269,11 +269,7 @@ impl Trainer {
             label_failures: 0,
             lambda_now: method.lambda(),
             diagnostics: if config.diagnostics.enabled() {
-                Some(DiagnosticsState::new(
-                    config.diagnostics,
-                    t.horizon,
-                    t.mpc.solver,
-                )?)
+                Some(DiagnosticsState::new(config.diagnostics, t.horizon, t.mpc)?)
             } else {
                 None
             },
@@ -933,6 +929,12 @@ impl Trainer {
         }
 
         if let Some(d) = diagnostics.as_mut()
+            && label_from_solver
+            && let Some(l) = &label
+        {
+            d.shadow_expert(quad, &cost, &x, step, &l.mean);
+        }
+        if let Some(d) = diagnostics.as_mut()
             && d.samples_step(step)
         {
             let plan: &[Control] = if label_from_solver {
@@ -996,6 +998,9 @@ impl Trainer {
                 flight.scene.advance(&np);
                 expert.reset();
                 teacher.reset();
+                if let Some(d) = diagnostics.as_mut() {
+                    d.reset_shadow();
+                }
             }
         } else {
             flight.x = x_next;

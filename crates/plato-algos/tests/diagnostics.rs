@@ -58,6 +58,14 @@ fn diagnostics_measure_without_changing_the_run() {
                 assert!(d.learner_gap_teacher_states_rad_s > 0.0);
                 assert!(d.own_flight_time_s > 0.0 && d.own_flight_time_s <= 1.0 + 1e-9);
             }
+            // Only PLATO's teacher-plan labels are compared with the shadow
+            // expert MPC, from its first fitted iteration on.
+            if matches!(method, Method::Plato { .. }) && m.iteration > 0 {
+                assert_eq!(d.label_vs_expert_samples, 7, "{d:?}");
+                assert!(d.label_vs_expert_mpc_rad_s.is_finite());
+            } else {
+                assert_eq!(d.label_vs_expert_samples, 0, "{d:?}");
+            }
             let mut m = m.clone();
             m.diagnostics = None;
             assert_eq!(p, &m, "diagnostics changed the run");
