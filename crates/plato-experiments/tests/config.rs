@@ -295,3 +295,67 @@ fn the_schema_in_the_crate_docs_is_a_valid_file() {
         ObservationKind::FullState(_)
     ));
 }
+
+#[test]
+fn tables_given_as_arrays_are_refused_naming_the_key_and_the_expected_type() {
+    // serde's derived structs accept a sequence of their fields in order, so
+    // `evaluation = [1, 2]` used to be read as flights = 1, cap = 2 s.
+    let eval = "[evaluation]\nflights = 2\nmax_flight_time_s = 1.0\n";
+    let text = tiny_toml(TWO_METHODS).replace(eval, "evaluation = [1, 2]\n");
+    let msg = err(&text);
+    assert!(msg.contains("evaluation"), "{msg}");
+    assert!(msg.contains("expected a table"), "{msg}");
+    assert!(msg.contains("found an array"), "{msg}");
+    assert!(msg.contains("test.toml") && msg.contains("line"), "{msg}");
+    let noise = "[noise]\ncontrol_rad_s = 5.0\norientation = 0.01\nlinear_velocity_m_s = 0.05\nangular_velocity_rad_s = 0.05\nsensor = 0.05\n";
+    let text = tiny_toml(TWO_METHODS).replace(noise, "").replace(
+        "seeds = [3, 4]",
+        "seeds = [3, 4]\nnoise = [5.0, 0.01, 0.05, 0.05, 0.05]",
+    );
+    let msg = err(&text);
+    assert!(
+        msg.contains("noise") && msg.contains("expected a table"),
+        "{msg}"
+    );
+    let text = tiny_toml("").replace(
+        "seeds = [3, 4]",
+        "seeds = [3, 4]\nmethods = [[\"plato\", 1.0]]",
+    );
+    let msg = err(&text);
+    assert!(
+        msg.contains("methods[0]") && msg.contains("expected a table"),
+        "{msg}"
+    );
+    let text = tiny_toml(TWO_METHODS).replace(
+        "sensor = \"laser\"",
+        "sensor = \"laser\"\nlocal_map = [7, 1.0, 3.0]",
+    );
+    let msg = err(&text);
+    assert!(
+        msg.contains("local_map") && msg.contains("expected a table"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_100000_deep_line_gives_a_short_error_without_overflowing_the_stack() {
+    let depth = 100_000;
+    let text = format!("a = {}{}\n", "[".repeat(depth), "]".repeat(depth));
+    let msg = ExperimentConfig::from_toml_str(&text, "deep.toml")
+        .expect_err("too deep")
+        .to_string();
+    assert!(msg.len() < 1_000, "{} bytes: {}", msg.len(), &msg[..300]);
+    assert!(msg.contains("deep.toml") && msg.contains("line 1"), "{msg}");
+    assert!(
+        msg.contains("recursion depth"),
+        "names what is wrong: {msg}"
+    );
+    assert!(msg.contains("more characters"), "says it truncated: {msg}");
+    // The same inside [trainer] and with tables instead of arrays.
+    let text = tiny_toml(TWO_METHODS).replace(
+        "epochs = 3",
+        &format!("epochs = {}1{}", "{a=".repeat(depth), "}".repeat(depth)),
+    );
+    let msg = err(&text);
+    assert!(msg.len() < 1_000, "{} bytes", msg.len());
+}

@@ -19,6 +19,7 @@ mod resolve;
 pub mod schema;
 pub mod seeds;
 
+pub use parse::MAX_ECHO_CHARS;
 pub use schema::{
     EvaluationSpec, ExperimentConfig, MethodKind, MethodSpec, NoiseSpec, ObservationChoice,
     ScheduleKind, SensorKind, WorldKind,

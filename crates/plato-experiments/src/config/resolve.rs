@@ -11,7 +11,7 @@ use plato_world::{
 use serde::Serialize;
 
 use super::overlay::overlay;
-use super::parse::parse_toml;
+use super::parse::{check_shapes, parse_toml};
 use super::{
     Arm, Experiment, ExperimentConfig, MAX_METHODS, ObservationChoice, SeedSpec, SensorKind,
     WorldKind, fnv1a64,
@@ -27,6 +27,7 @@ impl ExperimentConfig {
     /// [`ExperimentError::Parse`] for invalid TOML, unknown keys, missing
     /// fields or wrong types (the message names the key and its line).
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ExperimentError> {
+        check_shapes(text, source_name)?;
         parse_toml(text, source_name)
     }
 
