@@ -17,6 +17,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use plato_algos::IterationRecord;
+use serde::ser::{Serialize, SerializeStruct, Serializer};
+use serde_json::Value;
 
 use crate::error::ExperimentError;
 
@@ -124,17 +126,231 @@ pub fn csv_line(r: &IterationRecord) -> String {
     )
 }
 
+/// The record's scalar float fields, by name.
+const F64_FIELDS: &[&str] = &[
+    "beta",
+    "learner_fraction",
+    "mean_task_cost",
+    "mttf_s",
+    "mttf_std_s",
+    "mean_teacher_kl",
+    "training_loss",
+    "wall_time_s",
+    "wall_teacher_mpc_s",
+    "wall_label_mpc_s",
+    "wall_fit_s",
+    "wall_eval_s",
+    "wall_other_s",
+];
+
+/// The record's float list fields, by name.
+const F64_LIST_FIELDS: &[&str] = &["eval_flight_times_s", "eval_distances_m"];
+
+/// The scalar float field `name` of `r`.
+fn f64_field<'a>(r: &'a mut IterationRecord, name: &str) -> Option<&'a mut f64> {
+    Some(match name {
+        "beta" => &mut r.beta,
+        "learner_fraction" => &mut r.learner_fraction,
+        "mean_task_cost" => &mut r.mean_task_cost,
+        "mttf_s" => &mut r.mttf_s,
+        "mttf_std_s" => &mut r.mttf_std_s,
+        "mean_teacher_kl" => &mut r.mean_teacher_kl,
+        "training_loss" => &mut r.training_loss,
+        "wall_time_s" => &mut r.wall_time_s,
+        "wall_teacher_mpc_s" => &mut r.wall_teacher_mpc_s,
+        "wall_label_mpc_s" => &mut r.wall_label_mpc_s,
+        "wall_fit_s" => &mut r.wall_fit_s,
+        "wall_eval_s" => &mut r.wall_eval_s,
+        "wall_other_s" => &mut r.wall_other_s,
+        _ => return None,
+    })
+}
+
+/// The float list field `name` of `r`.
+fn f64_list_field<'a>(r: &'a mut IterationRecord, name: &str) -> Option<&'a mut Vec<f64>> {
+    match name {
+        "eval_flight_times_s" => Some(&mut r.eval_flight_times_s),
+        "eval_distances_m" => Some(&mut r.eval_distances_m),
+        _ => None,
+    }
+}
+
+/// The JSON spelling of a non-finite float: `"NaN"`, `"inf"` or `"-inf"`.
+pub fn non_finite_text(x: f64) -> Option<&'static str> {
+    if x.is_nan() {
+        Some("NaN")
+    } else if x == f64::INFINITY {
+        Some("inf")
+    } else if x == f64::NEG_INFINITY {
+        Some("-inf")
+    } else {
+        None
+    }
+}
+
+/// The float spelled `text` by [`non_finite_text`].
+fn non_finite_value(text: &str) -> Option<f64> {
+    match text {
+        "NaN" => Some(f64::NAN),
+        "inf" => Some(f64::INFINITY),
+        "-inf" => Some(f64::NEG_INFINITY),
+        _ => None,
+    }
+}
+
+/// A float as written by [`json_line`]: the number, or its
+/// [`non_finite_text`].
+struct JsonF64(f64);
+
+impl Serialize for JsonF64 {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match non_finite_text(self.0) {
+            Some(text) => s.serialize_str(text),
+            None => s.serialize_f64(self.0),
+        }
+    }
+}
+
+/// A float list as written by [`json_line`].
+struct JsonF64s<'a>(&'a [f64]);
+
+impl Serialize for JsonF64s<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.0.iter().map(|x| JsonF64(*x)))
+    }
+}
+
+/// A record as written by [`json_line`]: its fields in declaration order
+/// (the same text as its derived serialisation when every float is finite).
+struct JsonRecord<'a>(&'a IterationRecord);
+
+impl Serialize for JsonRecord<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        // Destructured without `..`: a new record field fails to compile
+        // here instead of being left out of the files.
+        let IterationRecord {
+            method,
+            seed,
+            iteration,
+            beta,
+            training_crashes,
+            training_steps,
+            learner_fraction,
+            mean_task_cost,
+            mttf_s,
+            mttf_std_s,
+            eval_flight_times_s,
+            eval_distances_m,
+            eval_completed,
+            dataset_size,
+            mean_teacher_kl,
+            mpc_failures,
+            training_loss,
+            wall_time_s,
+            wall_teacher_mpc_s,
+            wall_label_mpc_s,
+            wall_fit_s,
+            wall_eval_s,
+            wall_other_s,
+        } = self.0;
+        let mut st = s.serialize_struct("IterationRecord", 23)?;
+        st.serialize_field("method", method)?;
+        st.serialize_field("seed", seed)?;
+        st.serialize_field("iteration", iteration)?;
+        st.serialize_field("beta", &JsonF64(*beta))?;
+        st.serialize_field("training_crashes", training_crashes)?;
+        st.serialize_field("training_steps", training_steps)?;
+        st.serialize_field("learner_fraction", &JsonF64(*learner_fraction))?;
+        st.serialize_field("mean_task_cost", &JsonF64(*mean_task_cost))?;
+        st.serialize_field("mttf_s", &JsonF64(*mttf_s))?;
+        st.serialize_field("mttf_std_s", &JsonF64(*mttf_std_s))?;
+        st.serialize_field("eval_flight_times_s", &JsonF64s(eval_flight_times_s))?;
+        st.serialize_field("eval_distances_m", &JsonF64s(eval_distances_m))?;
+        st.serialize_field("eval_completed", eval_completed)?;
+        st.serialize_field("dataset_size", dataset_size)?;
+        st.serialize_field("mean_teacher_kl", &JsonF64(*mean_teacher_kl))?;
+        st.serialize_field("mpc_failures", mpc_failures)?;
+        st.serialize_field("training_loss", &JsonF64(*training_loss))?;
+        st.serialize_field("wall_time_s", &JsonF64(*wall_time_s))?;
+        st.serialize_field("wall_teacher_mpc_s", &JsonF64(*wall_teacher_mpc_s))?;
+        st.serialize_field("wall_label_mpc_s", &JsonF64(*wall_label_mpc_s))?;
+        st.serialize_field("wall_fit_s", &JsonF64(*wall_fit_s))?;
+        st.serialize_field("wall_eval_s", &JsonF64(*wall_eval_s))?;
+        st.serialize_field("wall_other_s", &JsonF64(*wall_other_s))?;
+        st.end()
+    }
+}
+
 /// One JSON line (without line break) for `r`.
 ///
+/// JSON has no NaN or infinities; a non-finite float field (or list entry)
+/// is written as the string `"NaN"`, `"inf"` or `"-inf"`, which
+/// [`parse_json_line`] reads back, so every record round-trips bit for bit
+/// (finite floats round-trip exactly too). A record whose floats are all
+/// finite is written exactly as its derived serialisation.
+///
 /// # Errors
-/// [`ExperimentError::Records`] if serialisation fails (it does not for
-/// finite records; non-finite floats are written as `null`).
+/// [`ExperimentError::Records`] if serialisation fails (it does not).
 pub fn json_line(r: &IterationRecord) -> Result<String, ExperimentError> {
-    serde_json::to_string(r).map_err(|e| ExperimentError::Records {
+    serde_json::to_string(&JsonRecord(r)).map_err(|e| ExperimentError::Records {
         path: PathBuf::from(JSONL_FILE),
         line: 0,
         message: format!("cannot serialise record: {e}"),
     })
+}
+
+/// Parses one line written by [`json_line`]. The strings `"NaN"`, `"inf"`
+/// and `"-inf"` in float fields are the non-finite values; a `null` in a
+/// float field (how files written before this encoding stored any
+/// non-finite value) is read as NaN.
+///
+/// # Errors
+/// The JSON or schema error, as text.
+pub fn parse_json_line(line: &str) -> Result<IterationRecord, String> {
+    let mut value: Value = serde_json::from_str(line).map_err(|e| e.to_string())?;
+    let mut scalars: Vec<(&str, f64)> = Vec::new();
+    let mut lists: Vec<(&str, usize, f64)> = Vec::new();
+    if let Some(map) = value.as_object_mut() {
+        for name in F64_FIELDS {
+            if let Some(v) = map.get_mut(*name)
+                && let Some(x) = special(v)
+            {
+                scalars.push((name, x));
+                *v = Value::from(0.0);
+            }
+        }
+        for name in F64_LIST_FIELDS {
+            if let Some(Value::Array(items)) = map.get_mut(*name) {
+                for (i, v) in items.iter_mut().enumerate() {
+                    if let Some(x) = special(v) {
+                        lists.push((name, i, x));
+                        *v = Value::from(0.0);
+                    }
+                }
+            }
+        }
+    }
+    let mut r: IterationRecord = serde_json::from_value(value).map_err(|e| e.to_string())?;
+    for (name, x) in scalars {
+        if let Some(slot) = f64_field(&mut r, name) {
+            *slot = x;
+        }
+    }
+    for (name, i, x) in lists {
+        if let Some(slot) = f64_list_field(&mut r, name).and_then(|l| l.get_mut(i)) {
+            *slot = x;
+        }
+    }
+    Ok(r)
+}
+
+/// The non-finite float a JSON value stands for (see [`parse_json_line`]).
+fn special(v: &Value) -> Option<f64> {
+    match v {
+        Value::Null => Some(f64::NAN),
+        Value::String(s) => non_finite_value(s),
+        _ => None,
+    }
 }
 
 /// Records read back from a JSON-lines file.
@@ -146,13 +362,16 @@ pub struct ReadRecords {
     pub dropped_partial_line: bool,
 }
 
-/// Reads a JSON-lines records file. A missing file gives no records. The
-/// last line is dropped if it has no line break or does not parse (a run
-/// killed while writing); any other unreadable line is an error.
+/// Reads a JSON-lines records file (see [`parse_json_line`]). A missing
+/// file gives no records. A last line without a line break is dropped (a
+/// run killed while writing it: records are written line and break
+/// together, so a complete line always ends with one); any other line that
+/// does not parse is an error naming the file and the line number, never
+/// silently dropped.
 ///
 /// # Errors
 /// [`ExperimentError::Io`] if the file cannot be read;
-/// [`ExperimentError::Records`] for a corrupt line before the last.
+/// [`ExperimentError::Records`] for a corrupt line.
 pub fn read_jsonl(path: &Path) -> Result<ReadRecords, ExperimentError> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
@@ -177,16 +396,13 @@ pub fn read_jsonl(path: &Path) -> Result<ReadRecords, ExperimentError> {
             dropped = true;
             break;
         }
-        match serde_json::from_str::<IterationRecord>(line) {
+        match parse_json_line(line) {
             Ok(r) => records.push(r),
-            Err(_) if i == last => {
-                dropped = true;
-            }
             Err(e) => {
                 return Err(ExperimentError::Records {
                     path: path.to_path_buf(),
                     line: i + 1,
-                    message: e.to_string(),
+                    message: format!("corrupt record line: {e}"),
                 });
             }
         }

@@ -200,12 +200,16 @@ impl JobExecutor for TrainerExecutor {
     }
 }
 
-/// Whether two records agree in every field except the `wall_` ones.
+/// Whether two records agree in every field except the `wall_` ones, bit
+/// for bit (as their [`records::json_line`]s: a NaN equals a NaN).
 pub fn same_result(a: &IterationRecord, b: &IterationRecord) -> bool {
     let (mut a, mut b) = (a.clone(), b.clone());
     a.clear_wall_times();
     b.clear_wall_times();
-    a == b
+    match (records::json_line(&a), records::json_line(&b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
 }
 
 /// Sorts records canonically for `experiment`: methods in file order, seeds

@@ -56,3 +56,74 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("scratch folder");
     dir
 }
+
+/// A synthetic record of `method`, `seed`, `iteration` with MTTF `mttf_s`.
+pub fn record(
+    method: &str,
+    seed: u64,
+    iteration: usize,
+    mttf_s: f64,
+) -> plato_algos::IterationRecord {
+    plato_algos::IterationRecord {
+        method: method.to_string(),
+        seed,
+        iteration,
+        beta: 0.0,
+        training_crashes: iteration,
+        training_steps: 10,
+        learner_fraction: 0.5,
+        mean_task_cost: 1.0,
+        mttf_s,
+        mttf_std_s: 0.0,
+        eval_flight_times_s: vec![mttf_s],
+        eval_distances_m: vec![2.0],
+        eval_completed: 0,
+        dataset_size: iteration + 1,
+        mean_teacher_kl: 0.0,
+        mpc_failures: 0,
+        training_loss: 0.25,
+        wall_time_s: 0.5,
+        wall_teacher_mpc_s: 0.1,
+        wall_label_mpc_s: 0.1,
+        wall_fit_s: 0.1,
+        wall_eval_s: 0.1,
+        wall_other_s: 0.1,
+    }
+}
+
+/// A cheap deterministic executor: synthetic records (MTTF = seed +
+/// iteration + arm index / 2), a NaN MTTF at iteration 0 of seed
+/// `nan_seed`. Saves no policies.
+pub struct Cheap {
+    /// Seed whose first record has a NaN MTTF.
+    pub nan_seed: Option<u64>,
+}
+
+impl plato_experiments::JobExecutor for Cheap {
+    fn run_job(
+        &self,
+        job: &plato_experiments::runner::Job<'_>,
+        _output: &std::path::Path,
+        sink: &mut plato_experiments::runner::RecordSink<'_>,
+    ) -> Result<(), plato_experiments::ExperimentError> {
+        for i in 0..job.iterations {
+            let mttf = job.seed as f64 + i as f64 + job.arm_index as f64 / 2.0;
+            let mut r = record(&job.arm.label, job.seed, i, mttf);
+            if self.nan_seed == Some(job.seed) && i == 0 {
+                r.mttf_s = f64::NAN;
+            }
+            sink(r)?;
+        }
+        Ok(())
+    }
+}
+
+/// Run options without progress bar or policies.
+pub fn quiet(resume: bool) -> plato_experiments::RunOptions {
+    plato_experiments::RunOptions {
+        resume,
+        parallel: true,
+        progress: false,
+        save_policies: false,
+    }
+}

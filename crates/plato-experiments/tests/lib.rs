@@ -4,6 +4,7 @@ mod cli;
 mod common;
 mod config;
 mod presets;
+mod records;
 mod runner;
 mod stats;
 mod summary;

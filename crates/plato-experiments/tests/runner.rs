@@ -10,7 +10,8 @@ use plato_experiments::{Experiment, ExperimentError, RunOptions, run, write_repo
 
 use crate::common::{TWO_METHODS, scratch, tiny_toml};
 
-fn experiment(out: &Path) -> Experiment {
+/// The tiny two-method experiment writing into `out`.
+pub fn experiment(out: &Path) -> Experiment {
     Experiment::from_toml_str(&tiny_toml(TWO_METHODS), "tiny")
         .expect("valid")
         .with_output(out)
