@@ -1,15 +1,18 @@
 //! A minimal command line for the examples (no external parser):
-//! `--paper`, `--out DIR`, `--seeds N`, `--resume`, `--serial`, `--help`,
-//! and for the generic `experiment` example `--config FILE` / `--preset NAME`.
+//! `--paper`, `--out DIR`, `--seeds N`, `--first-seed K`, `--resume`,
+//! `--serial`, `--shard K/N`, `--merge`, `--help`, and for the generic
+//! `experiment` example `--config FILE` / `--preset NAME`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::config::Experiment;
+use crate::config::{Experiment, SeedSpec};
 use crate::error::ExperimentError;
 use crate::presets::{Scale, preset};
 use crate::report::write_report;
 use crate::runner::{RunOptions, run};
+use crate::shard::{Shard, merge};
+use crate::summary::Summary;
 
 /// Help text.
 pub const USAGE: &str = "\
@@ -17,8 +20,20 @@ options:
   --paper      paper scale (10 seeds, 10 iterations of 2 min, 20 evaluation flights); default: quick
   --out DIR    output folder (default: the preset's, results/<name> or results/<name>_paper)
   --seeds N    use seeds 0..N instead of the preset's
+  --first-seed K
+               seeds from K: K..K+N with --seeds N, else K + the preset's seed count;
+               the default output folder becomes <default>_seeds<K> (e.g. tuning runs with
+               --first-seed 1000 never overwrite the reporting runs on seeds 0..)
   --resume     continue an interrupted run in the output folder (same configuration)
   --serial     run the jobs one after another instead of in parallel
+  --shard K/N  run only shard K of N (0 <= K < N): the jobs numbered j = K mod N in
+               canonical order (methods, then seeds), into records.shard-K-of-N.* in the
+               output folder; no summary (see --merge). Default: a Slurm array task's
+               shard, K = SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN (MIN 0 if unset),
+               N = SLURM_ARRAY_TASK_COUNT, when ID and COUNT are set. With --resume:
+               resume that shard
+  --merge      merge the finished shards in the output folder (every job exactly once,
+               same configuration) into records.jsonl/csv, summary.md and plots
   --config F   (example `experiment` only) run the experiment file F
   --preset P   (example `experiment` only) run preset P
   --help       print this text";
@@ -42,6 +57,12 @@ pub struct CliArgs {
     pub config: Option<PathBuf>,
     /// `--preset NAME`: a preset.
     pub preset: Option<String>,
+    /// `--first-seed K`: seeds from `K`.
+    pub first_seed: Option<u64>,
+    /// `--shard K/N`: run one shard.
+    pub shard: Option<Shard>,
+    /// `--merge`: merge finished shards.
+    pub merge: bool,
 }
 
 impl CliArgs {
@@ -79,6 +100,16 @@ impl CliArgs {
                 "--out" => out.out = Some(PathBuf::from(value("--out")?)),
                 "--config" => out.config = Some(PathBuf::from(value("--config")?)),
                 "--preset" => out.preset = Some(value("--preset")?),
+                "--merge" => out.merge = true,
+                "--shard" => out.shard = Some(Shard::parse(&value("--shard")?)?),
+                "--first-seed" => {
+                    let v = value("--first-seed")?;
+                    out.first_seed = Some(v.parse().map_err(|_| {
+                        ExperimentError::Usage(format!(
+                            "--first-seed {v}: expected a non-negative integer\n{USAGE}"
+                        ))
+                    })?);
+                }
                 "--seeds" => {
                     let v = value("--seeds")?;
                     let n: usize = v.parse().map_err(|_| {
@@ -100,6 +131,11 @@ impl CliArgs {
                 }
             }
         }
+        if out.merge && (out.shard.is_some() || out.resume) {
+            return Err(ExperimentError::Usage(format!(
+                "--merge combines finished shards: it takes no --shard or --resume\n{USAGE}"
+            )));
+        }
         Ok(out)
     }
 
@@ -120,13 +156,36 @@ impl CliArgs {
         }
     }
 
-    /// Applies `--seeds` and `--out` to `experiment`.
+    /// Applies `--seeds`, `--first-seed` and `--out` to `experiment`.
+    /// With `--first-seed K` and no `--out`, the output folder is the
+    /// default one with `_seeds<K>` appended (`results/forest_camera_seeds1000`).
     ///
     /// # Errors
-    /// [`ExperimentError::Invalid`] for too many seeds.
+    /// [`ExperimentError::Invalid`] for too many seeds;
+    /// [`ExperimentError::Usage`] if the seeds from `--first-seed` overflow.
     pub fn apply(&self, mut experiment: Experiment) -> Result<Experiment, ExperimentError> {
-        if let Some(n) = self.seeds {
-            experiment = experiment.with_seed_count(n)?;
+        match self.first_seed {
+            Some(base) => {
+                let count = self.seeds.unwrap_or(experiment.seeds.len());
+                if base.checked_add(count as u64 - 1).is_none() {
+                    return Err(ExperimentError::Usage(format!(
+                        "--first-seed {base}: seeds {base}.. ({count} of them) overflow 64 bits"
+                    )));
+                }
+                let spec = SeedSpec::Range { count, base };
+                experiment.seeds = spec.seeds()?;
+                experiment.config.seeds = spec;
+                if self.out.is_none() {
+                    let mut name = experiment.output.as_os_str().to_owned();
+                    name.push(format!("_seeds{base}"));
+                    experiment = experiment.with_output(PathBuf::from(name));
+                }
+            }
+            None => {
+                if let Some(n) = self.seeds {
+                    experiment = experiment.with_seed_count(n)?;
+                }
+            }
         }
         if let Some(out) = &self.out {
             experiment = experiment.with_output(out.clone());
@@ -134,12 +193,29 @@ impl CliArgs {
         Ok(experiment)
     }
 
-    /// Run options: resume and serial from the flags; progress bar and
-    /// policy saving on.
+    /// The shard to run: `--shard`, else a Slurm array task's (see
+    /// [`Shard::from_env`]), else none. `--merge` runs no shard.
+    ///
+    /// # Errors
+    /// As [`Shard::from_env`].
+    pub fn shard_or_env(&self) -> Result<Option<Shard>, ExperimentError> {
+        if self.merge {
+            return Ok(None);
+        }
+        match self.shard {
+            Some(s) => Ok(Some(s)),
+            None => Shard::from_env(),
+        }
+    }
+
+    /// Run options: resume, serial and shard from the flags (the shard of
+    /// `--shard` only: see [`shard_or_env`](Self::shard_or_env)); progress
+    /// bar and policy saving on.
     pub fn run_options(&self) -> RunOptions {
         RunOptions {
             resume: self.resume,
             parallel: !self.serial,
+            shard: self.shard,
             ..RunOptions::default()
         }
     }
@@ -208,13 +284,42 @@ pub fn run_and_report(
         experiment.config.flight_time_s,
         experiment.output.display()
     );
-    let report = run(experiment, &args.run_options())?;
-    if report.reused > 0 {
+    let report = if args.merge {
+        let report = merge(experiment)?;
         println!(
-            "resumed: {} stored records reused, {} computed ({} mismatches)",
-            report.reused, report.computed, report.resume_mismatches
+            "merged the shards: {} records of {} jobs",
+            report.records.len(),
+            experiment.job_count()
         );
-    }
+        report
+    } else {
+        let options = RunOptions {
+            shard: args.shard_or_env()?,
+            ..args.run_options()
+        };
+        let report = run(experiment, &options)?;
+        if report.reused > 0 || report.regenerated_jobs > 0 {
+            println!(
+                "resumed: {} stored records reused, {} computed ({} mismatches), {} jobs re-run \
+                 for a missing policy",
+                report.reused, report.computed, report.resume_mismatches, report.regenerated_jobs
+            );
+        }
+        if let Some(shard) = options.shard {
+            let files = shard.record_files(&experiment.output);
+            println!(
+                "shard {shard}: {} records in {}\n\n{}\nwall time {:.1} s; once every shard is \
+                 done, run the same command with --merge (instead of --shard) to write \
+                 records.jsonl, summary.md and the plots",
+                report.records.len(),
+                files.jsonl.display(),
+                Summary::new(Some(experiment), &report.records, crate::report::LEVEL).wall_text(),
+                report.wall_time_s
+            );
+            return Ok(());
+        }
+        report
+    };
     let picture = experiment
         .arms
         .first()
@@ -222,6 +327,7 @@ pub fn run_and_report(
         .map(|(a, s)| (a.label.as_str(), *s));
     let out = write_report(experiment, &report.records, picture)?;
     println!("\n{}", out.summary.to_text());
+    println!("{}", out.summary.wall_text());
     if let Some(f) = &out.flight {
         println!(
             "flight picture: {:.1} s, {:.1} m{}",

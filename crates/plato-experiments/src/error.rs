@@ -87,6 +87,15 @@ pub enum ExperimentError {
         /// Hash of the configuration being run.
         current: String,
     },
+    /// A sharded run or a merge of shards found the output folder in a
+    /// state it cannot use (see [`crate::shard`]).
+    #[error("{}: {message}", folder.display())]
+    Shard {
+        /// The output folder.
+        folder: PathBuf,
+        /// What is wrong (missing jobs are listed as `(method, seed)`).
+        message: String,
+    },
     /// A stored record could not be read back.
     #[error("{}:{line}: {message}", path.display())]
     Records {

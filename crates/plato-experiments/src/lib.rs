@@ -124,8 +124,10 @@
 //! and flushed as produced, canonical order once complete), `config_hash.txt`,
 //! `experiment.toml`, `resolved.json` and `policies/`. [`write_report`] adds
 //! `summary.md`, `mttf.svg`, `crashes.svg` and `flight.svg`. See [`runner`]
-//! for determinism and resume semantics, [`summary`] and [`stats`] for the
-//! intervals, [`presets`] for each paper experiment's parameters.
+//! for determinism and resume semantics, [`shard`] for cluster sweeps split
+//! over machines and merged, [`summary`] and [`stats`] for the intervals
+//! (and the wall-clock totals per phase), [`presets`] for each paper
+//! experiment's parameters.
 #![warn(missing_docs)]
 
 pub mod cli;
@@ -137,6 +139,7 @@ pub mod presets;
 pub mod records;
 pub mod report;
 pub mod runner;
+pub mod shard;
 pub mod stats;
 pub mod summary;
 
@@ -149,5 +152,6 @@ pub use error::ExperimentError;
 pub use presets::{PRESETS, Preset, Scale, load_preset, preset};
 pub use report::{Report, write_report};
 pub use runner::{JobExecutor, RunOptions, RunReport, TrainerExecutor, run, run_with};
+pub use shard::{Shard, merge};
 pub use stats::{Interval, mean_interval, student_t_quantile};
-pub use summary::{Summary, SummaryRow};
+pub use summary::{Summary, SummaryRow, WallRow};

@@ -15,6 +15,7 @@
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use plato_algos::IterationRecord;
 use serde::ser::{Serialize, SerializeStruct, Serializer};
@@ -413,18 +414,79 @@ pub fn read_jsonl(path: &Path) -> Result<ReadRecords, ExperimentError> {
     })
 }
 
-/// Writes `content` to `path` atomically (a temporary file, then rename).
+/// Writes `content` to `path` atomically: a temporary file next to it
+/// (unique to this process and call, so concurrent writers such as shards
+/// on a shared file system never share one), `fsync`, then rename. Readers
+/// see the old or the new content, never a part.
 pub(crate) fn write_atomic(path: &Path, content: &str) -> Result<(), ExperimentError> {
+    write_atomic_bytes(path, content.as_bytes())
+}
+
+/// As [`write_atomic`], for bytes.
+pub(crate) fn write_atomic_bytes(path: &Path, content: &[u8]) -> Result<(), ExperimentError> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
+    tmp.push(format!(".{}-{n}.tmp", std::process::id()));
     let tmp = PathBuf::from(tmp);
-    {
+    let result = (|| {
         let mut f = File::create(&tmp).map_err(|e| ExperimentError::io(&tmp, e))?;
-        f.write_all(content.as_bytes())
+        f.write_all(content)
             .and_then(|_| f.sync_all())
             .map_err(|e| ExperimentError::io(&tmp, e))?;
+        drop(f);
+        std::fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+    result
+}
+
+/// The two files of one set of records: JSON lines and CSV.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecordFiles {
+    /// The JSON-lines file (the source of truth).
+    pub jsonl: PathBuf,
+    /// The CSV file.
+    pub csv: PathBuf,
+}
+
+impl RecordFiles {
+    /// `records.jsonl` and `records.csv` in `dir`.
+    pub fn in_dir(dir: &Path) -> Self {
+        RecordFiles {
+            jsonl: dir.join(JSONL_FILE),
+            csv: dir.join(CSV_FILE),
+        }
+    }
+
+    /// `<stem>.jsonl` and `<stem>.csv` in `dir`.
+    pub fn named(dir: &Path, stem: &str) -> Self {
+        RecordFiles {
+            jsonl: dir.join(format!("{stem}.jsonl")),
+            csv: dir.join(format!("{stem}.csv")),
+        }
+    }
+
+    /// Rewrites both files with exactly `records`, in the given order
+    /// (atomically, file by file).
+    ///
+    /// # Errors
+    /// [`ExperimentError::Io`].
+    pub fn write_all(&self, records: &[IterationRecord]) -> Result<(), ExperimentError> {
+        let mut jsonl = String::new();
+        let mut csv = csv_header();
+        csv.push('\n');
+        for r in records {
+            jsonl.push_str(&json_line(r)?);
+            jsonl.push('\n');
+            csv.push_str(&csv_line(r));
+            csv.push('\n');
+        }
+        write_atomic(&self.jsonl, &jsonl)?;
+        write_atomic(&self.csv, &csv)
+    }
 }
 
 /// Rewrites `records.jsonl` and `records.csv` in `dir` with exactly
@@ -433,25 +495,15 @@ pub(crate) fn write_atomic(path: &Path, content: &str) -> Result<(), ExperimentE
 /// # Errors
 /// [`ExperimentError::Io`].
 pub fn write_all(dir: &Path, records: &[IterationRecord]) -> Result<(), ExperimentError> {
-    let mut jsonl = String::new();
-    let mut csv = csv_header();
-    csv.push('\n');
-    for r in records {
-        jsonl.push_str(&json_line(r)?);
-        jsonl.push('\n');
-        csv.push_str(&csv_line(r));
-        csv.push('\n');
-    }
-    write_atomic(&dir.join(JSONL_FILE), &jsonl)?;
-    write_atomic(&dir.join(CSV_FILE), &csv)
+    RecordFiles::in_dir(dir).write_all(records)
 }
 
-/// Appends records to `records.jsonl` and `records.csv`, flushing after
-/// each one so that an interrupted run loses at most the record being
-/// written.
+/// Appends records to a [`RecordFiles`] pair (by default `records.jsonl` and
+/// `records.csv`), flushing after each one so that an interrupted run loses
+/// at most the record being written.
 #[derive(Debug)]
 pub struct RecordWriter {
-    dir: PathBuf,
+    files: RecordFiles,
     jsonl: BufWriter<File>,
     csv: BufWriter<File>,
 }
@@ -463,48 +515,55 @@ impl RecordWriter {
     /// # Errors
     /// [`ExperimentError::Io`].
     pub fn append(dir: &Path) -> Result<Self, ExperimentError> {
-        let open = |name: &str| {
-            let p = dir.join(name);
+        Self::append_to(&RecordFiles::in_dir(dir))
+    }
+
+    /// Opens both of `files` for appending (as [`append`](Self::append)).
+    ///
+    /// # Errors
+    /// [`ExperimentError::Io`].
+    pub fn append_to(files: &RecordFiles) -> Result<Self, ExperimentError> {
+        let open = |p: &Path| {
             OpenOptions::new()
                 .create(true)
                 .append(true)
-                .open(&p)
-                .map_err(|e| ExperimentError::io(&p, e))
+                .open(p)
+                .map_err(|e| ExperimentError::io(p, e))
         };
-        let jsonl = open(JSONL_FILE)?;
-        let csv_file = open(CSV_FILE)?;
-        let csv_path = dir.join(CSV_FILE);
+        let jsonl = open(&files.jsonl)?;
+        let csv_file = open(&files.csv)?;
         let empty = csv_file
             .metadata()
-            .map_err(|e| ExperimentError::io(&csv_path, e))?
+            .map_err(|e| ExperimentError::io(&files.csv, e))?
             .len()
             == 0;
         let mut csv = BufWriter::new(csv_file);
         if empty {
             writeln!(csv, "{}", csv_header())
                 .and_then(|_| csv.flush())
-                .map_err(|e| ExperimentError::io(&csv_path, e))?;
+                .map_err(|e| ExperimentError::io(&files.csv, e))?;
         }
         Ok(RecordWriter {
-            dir: dir.to_path_buf(),
+            files: files.clone(),
             jsonl: BufWriter::new(jsonl),
             csv,
         })
     }
 
-    /// Appends one record to both files and flushes them.
+    /// Appends one record to both files and flushes them (the JSON line
+    /// and its line break in one write).
     ///
     /// # Errors
     /// [`ExperimentError::Io`].
     pub fn write(&mut self, r: &IterationRecord) -> Result<(), ExperimentError> {
-        let line = json_line(r)?;
-        let jp = self.dir.join(JSONL_FILE);
-        writeln!(self.jsonl, "{line}")
+        let mut line = json_line(r)?;
+        line.push('\n');
+        self.jsonl
+            .write_all(line.as_bytes())
             .and_then(|_| self.jsonl.flush())
-            .map_err(|e| ExperimentError::io(&jp, e))?;
-        let cp = self.dir.join(CSV_FILE);
+            .map_err(|e| ExperimentError::io(&self.files.jsonl, e))?;
         writeln!(self.csv, "{}", csv_line(r))
             .and_then(|_| self.csv.flush())
-            .map_err(|e| ExperimentError::io(&cp, e))
+            .map_err(|e| ExperimentError::io(&self.files.csv, e))
     }
 }

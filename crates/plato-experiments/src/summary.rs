@@ -29,6 +29,69 @@ pub struct SummaryRow {
     pub completed_fraction: f64,
 }
 
+/// Wall-clock totals of one method: sums over its records (every seed and
+/// iteration) of the `wall_` fields, in seconds. Not reproducible.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WallRow {
+    /// Method label.
+    pub method: String,
+    /// Records summed.
+    pub records: usize,
+    /// Sum of `wall_teacher_mpc_s` (teacher MPC solves).
+    pub teacher_mpc_s: f64,
+    /// Sum of `wall_label_mpc_s` (label solves).
+    pub label_mpc_s: f64,
+    /// Sum of `wall_fit_s` (fitting the learner).
+    pub fit_s: f64,
+    /// Sum of `wall_eval_s` (evaluation flights).
+    pub eval_s: f64,
+    /// Sum of `wall_other_s` (the rest).
+    pub other_s: f64,
+    /// Sum of `wall_time_s` (whole iterations).
+    pub total_s: f64,
+}
+
+impl WallRow {
+    fn add(&mut self, r: &IterationRecord) {
+        self.records += 1;
+        self.teacher_mpc_s += r.wall_teacher_mpc_s;
+        self.label_mpc_s += r.wall_label_mpc_s;
+        self.fit_s += r.wall_fit_s;
+        self.eval_s += r.wall_eval_s;
+        self.other_s += r.wall_other_s;
+        self.total_s += r.wall_time_s;
+    }
+
+    fn cells(&self) -> Vec<String> {
+        let mut v = vec![self.method.clone(), self.records.to_string()];
+        v.extend(
+            [
+                self.teacher_mpc_s,
+                self.label_mpc_s,
+                self.fit_s,
+                self.eval_s,
+                self.other_s,
+                self.total_s,
+            ]
+            .iter()
+            .map(|x| format!("{x:.1}")),
+        );
+        v
+    }
+}
+
+/// Header of the wall-clock table.
+const WALL_HEADER: [&str; 8] = [
+    "method",
+    "records",
+    "teacher MPC (s)",
+    "label MPC (s)",
+    "fit (s)",
+    "evaluation (s)",
+    "other (s)",
+    "total (s)",
+];
+
 /// Summary of a set of records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
@@ -42,6 +105,9 @@ pub struct Summary {
     pub rows: Vec<SummaryRow>,
     /// Evaluation cap (s), if known.
     pub max_flight_time_s: Option<f64>,
+    /// Wall-clock totals per method (display order), then a row `all` over
+    /// every method.
+    pub wall: Vec<WallRow>,
 }
 
 impl Summary {
@@ -96,7 +162,30 @@ impl Summary {
                 });
             }
         }
+        let mut wall: Vec<WallRow> = Vec::new();
+        let mut total = WallRow {
+            method: "all".into(),
+            ..WallRow::default()
+        };
+        for m in &methods {
+            let mut row = WallRow {
+                method: m.clone(),
+                ..WallRow::default()
+            };
+            // In key order, so that the sums do not depend on record order.
+            let mut rs: Vec<&IterationRecord> = records.iter().filter(|r| &r.method == m).collect();
+            rs.sort_by_key(|r| (r.seed, r.iteration));
+            for r in rs {
+                row.add(r);
+                total.add(r);
+            }
+            wall.push(row);
+        }
+        if !wall.is_empty() {
+            wall.push(total);
+        }
         Summary {
+            wall,
             name: experiment
                 .map(|e| e.config.name.clone())
                 .unwrap_or_else(|| "experiment".into()),
@@ -192,7 +281,42 @@ impl Summary {
         out
     }
 
-    /// A markdown document: the final iteration per method, then every row.
+    /// An aligned plain-text table of the wall-clock totals per phase and
+    /// method ([`wall`](Self::wall)).
+    pub fn wall_text(&self) -> String {
+        let body: Vec<Vec<String>> = self.wall.iter().map(WallRow::cells).collect();
+        let mut widths: Vec<usize> = WALL_HEADER.iter().map(|h| h.chars().count()).collect();
+        for row in &body {
+            for (w, c) in widths.iter_mut().zip(row) {
+                *w = (*w).max(c.chars().count());
+            }
+        }
+        let mut out = String::from("wall-clock time per phase, summed over seeds and iterations\n");
+        let header: Vec<String> = WALL_HEADER.iter().map(|h| h.to_string()).collect();
+        for (i, row) in std::iter::once(&header).chain(&body).enumerate() {
+            let parts: Vec<String> = row
+                .iter()
+                .zip(&widths)
+                .enumerate()
+                .map(|(k, (c, w))| {
+                    if k == 0 {
+                        format!("{c:<w$}")
+                    } else {
+                        format!("{c:>w$}")
+                    }
+                })
+                .collect();
+            let _ = writeln!(out, "{}", parts.join("  ").trim_end());
+            if i == 0 {
+                let total: usize = widths.iter().sum::<usize>() + 2 * (widths.len() - 1);
+                let _ = writeln!(out, "{}", "-".repeat(total));
+            }
+        }
+        out
+    }
+
+    /// A markdown document: the final iteration per method, every row, then
+    /// the wall-clock totals per phase.
     pub fn to_markdown(&self) -> String {
         let mut out = String::new();
         let _ = writeln!(out, "# {}\n", self.name);
@@ -228,6 +352,23 @@ impl Summary {
         let _ = writeln!(out, "\n## Every iteration\n");
         let rows: Vec<&SummaryRow> = self.rows.iter().collect();
         table(&rows, &mut out);
+        if !self.wall.is_empty() {
+            let _ = writeln!(
+                out,
+                "\n## Wall-clock time\n\nSums over seeds and iterations of the records' \
+                 `wall_` fields, in seconds (machine-dependent, not reproducible).\n"
+            );
+            let _ = writeln!(out, "| {} |", WALL_HEADER.join(" | "));
+            let seps: Vec<&str> = (0..WALL_HEADER.len())
+                .map(|i| if i == 0 { "---" } else { "---:" })
+                .collect();
+            let _ = writeln!(out, "| {} |", seps.join(" | "));
+            for row in &self.wall {
+                let cells: Vec<String> =
+                    row.cells().iter().map(|c| c.replace('|', "\\|")).collect();
+                let _ = writeln!(out, "| {} |", cells.join(" | "));
+            }
+        }
         out
     }
 }

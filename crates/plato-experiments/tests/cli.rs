@@ -48,3 +48,50 @@ fn flags_apply_to_an_experiment() {
     assert_eq!(e.seeds, vec![0, 1, 2]);
     assert_eq!(e.output, PathBuf::from("somewhere"));
 }
+
+#[test]
+fn shard_merge_and_first_seed_flags() {
+    let a = CliArgs::parse(["--shard", "1/4", "--resume"]).expect("ok");
+    assert_eq!(
+        a.shard,
+        Some(plato_experiments::Shard::new(1, 4, "t").expect("ok"))
+    );
+    assert_eq!(a.run_options().shard, a.shard);
+    assert_eq!(a.shard_or_env().expect("ok"), a.shard, "the flag wins");
+    let m = CliArgs::parse(["--merge"]).expect("ok");
+    assert!(m.merge);
+    assert_eq!(m.shard_or_env().expect("ok"), None, "a merge runs no shard");
+    for args in [
+        vec!["--shard", "4/4"],
+        vec!["--shard", "x"],
+        vec!["--merge", "--shard", "0/2"],
+        vec!["--merge", "--resume"],
+        vec!["--first-seed", "-1"],
+    ] {
+        let e = CliArgs::parse(args.clone()).expect_err("bad").to_string();
+        assert!(
+            e.contains(args[0]) || e.contains(args[args.len() - 2]),
+            "{args:?}: {e}"
+        );
+    }
+
+    // Tuning seeds from 1000, apart from the reporting seeds and folder.
+    let preset = || load_preset("forest_camera", Scale::Quick).expect("loads");
+    let reporting = preset();
+    let t = CliArgs::parse(["--first-seed", "1000"]).expect("ok");
+    let tuning = t.apply(preset()).expect("ok");
+    let n = reporting.seeds.len() as u64;
+    assert_eq!(tuning.seeds, (1000..1000 + n).collect::<Vec<_>>());
+    assert_eq!(
+        tuning.output,
+        PathBuf::from(format!("{}_seeds1000", reporting.output.display()))
+    );
+    assert_ne!(tuning.config_hash(), reporting.config_hash());
+    let t = CliArgs::parse(["--first-seed", "1000", "--seeds", "3", "--out", "o"]).expect("ok");
+    let tuning = t.apply(preset()).expect("ok");
+    assert_eq!(tuning.seeds, vec![1000, 1001, 1002]);
+    assert_eq!(tuning.output, PathBuf::from("o"));
+    let t = CliArgs::parse(["--first-seed", &u64::MAX.to_string(), "--seeds", "2"]).expect("ok");
+    let e = t.apply(preset()).expect_err("overflow").to_string();
+    assert!(e.contains("--first-seed"), "{e}");
+}

@@ -125,5 +125,6 @@ pub fn quiet(resume: bool) -> plato_experiments::RunOptions {
         parallel: true,
         progress: false,
         save_policies: false,
+        shard: None,
     }
 }

@@ -3,8 +3,10 @@
 mod cli;
 mod common;
 mod config;
+mod kill;
 mod presets;
 mod records;
 mod runner;
+mod shard;
 mod stats;
 mod summary;

@@ -23,6 +23,7 @@ fn options(parallel: bool, resume: bool) -> RunOptions {
         parallel,
         progress: false,
         save_policies: true,
+        shard: None,
     }
 }
 
@@ -79,6 +80,10 @@ fn parallel_run_equals_serial_run_and_resume_after_a_kill_equals_both() {
     partial.push_str(&lines[3][..lines[3].len() / 2]);
     std::fs::write(killed_dir.join(JSONL_FILE), partial).expect("write");
     std::fs::copy(serial_dir.join(HASH_FILE), killed_dir.join(HASH_FILE)).expect("copy hash");
+    // The complete job's policy was written before its last record.
+    let done_policy = policy_path(&killed_dir, "plato(lambda=1)", 3);
+    std::fs::create_dir_all(done_policy.parent().expect("dir")).expect("mkdir");
+    std::fs::copy(policy_path(&serial_dir, "plato(lambda=1)", 3), &done_policy).expect("copy");
     let resumed = run(&experiment(&killed_dir), &options(true, true)).expect("resumed run");
     assert!(resumed.dropped_partial_line);
     assert_eq!((resumed.reused, resumed.computed), (3, 5));

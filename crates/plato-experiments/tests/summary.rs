@@ -89,7 +89,11 @@ fn text_and_markdown_tables_show_every_row() {
     let md = s.to_markdown();
     assert!(md.contains("| method | iteration |"));
     assert!(md.contains("Student-t"));
-    assert_eq!(md.matches("| plato |").count(), 3, "final + 2 rows:\n{md}");
+    assert_eq!(
+        md.matches("| plato |").count(),
+        4,
+        "final + 2 rows + wall-clock totals:\n{md}"
+    );
 }
 
 #[test]
