@@ -6,6 +6,7 @@
 //! cargo run --example forest_camera -- --paper      # the paper's protocol (10 methods, hours)
 //! cargo run --example forest_camera -- --resume     # continue an interrupted run
 //! cargo run --example forest_camera -- --out DIR --seeds N --serial
+//! cargo run --example forest_camera -- --shard 0/4  # one shard of a cluster sweep; then --merge
 //! ```
 //!
 //! Writes `records.jsonl`, `records.csv`, `summary.md`, `mttf.svg`,
@@ -14,7 +15,7 @@
 
 use std::process::ExitCode;
 
-use plato::experiments::cli::{CliArgs, USAGE};
+use plato::experiments::cli::{CliArgs, USAGE, run_and_report};
 use plato::experiments::{ExperimentError, load_preset, run, write_report};
 
 fn main() -> ExitCode {
@@ -41,6 +42,11 @@ fn main() -> ExitCode {
 fn forest_camera(args: &CliArgs) -> Result<(), ExperimentError> {
     // The preset (TOML compiled into plato-experiments), with --seeds/--out.
     let experiment = args.apply(load_preset("forest_camera", args.scale())?)?;
+    // A shard of a cluster sweep (--shard K/N or a Slurm array task), or the
+    // merge of finished shards: the generic command line does both.
+    if args.merge || args.shard_or_env()?.is_some() {
+        return run_and_report(&experiment, "Fig. 3e", args);
+    }
     println!(
         "forest_camera ({} scale): {} x {} seeds x {} iterations of {} s flight, \
          {} evaluation flights capped at {} s",
