@@ -4,6 +4,7 @@
 //! cargo run --example experiment -- --config my_experiment.toml
 //! cargo run --example experiment -- --preset forest_laser --paper --resume
 //! cargo run --example experiment -- --claims results/forest_laser   # check the paper's claims
+//! cargo run --example experiment -- --lambda-rule results/tune_lambda_scan   # the paper's λ rule
 //! ```
 //!
 //! Also `--out DIR`, `--seeds N`, `--serial`, `--help` (see
@@ -30,6 +31,9 @@ fn main() -> ExitCode {
     }
     if let Some(dir) = &args.claims {
         return plato::experiments::claims::run_claims_command(dir);
+    }
+    if let Some(dir) = &args.lambda_rule {
+        return plato::experiments::lambda_rule::run_lambda_rule_command(dir);
     }
     let (experiment, what) = match (&args.config, &args.preset) {
         (Some(path), None) => (Experiment::from_file(path), path.display().to_string()),

@@ -36,6 +36,8 @@ options:
                same configuration) into records.jsonl/csv, summary.md and plots
   --config F   (example `experiment` only) run the experiment file F
   --preset P   (example `experiment` only) run preset P
+  --lambda-rule D  apply the paper's rule for lambda to the tuning run in folder D
+               (largest lambda before the teacher's task cost rises by 10 %; no training)
   --claims D   check the paper's claims on the finished run in folder D (no training);
                prints PASS/FAIL/INCONCLUSIVE/N/A with 95 % intervals, writes D/claims.md
   --help       print this text";
@@ -62,6 +64,9 @@ pub struct CliArgs {
     /// `--claims DIR`: check the paper's claims on the run in `DIR`
     /// instead of training (see [`crate::claims`]).
     pub claims: Option<PathBuf>,
+    /// `--lambda-rule DIR`: apply the paper's rule for `λ` to the tuning
+    /// run in `DIR` instead of training (see [`crate::lambda_rule`]).
+    pub lambda_rule: Option<PathBuf>,
     /// `--first-seed K`: seeds from `K`.
     pub first_seed: Option<u64>,
     /// `--shard K/N`: run one shard.
@@ -106,6 +111,9 @@ impl CliArgs {
                 "--config" => out.config = Some(PathBuf::from(value("--config")?)),
                 "--preset" => out.preset = Some(value("--preset")?),
                 "--claims" => out.claims = Some(PathBuf::from(value("--claims")?)),
+                "--lambda-rule" => {
+                    out.lambda_rule = Some(PathBuf::from(value("--lambda-rule")?));
+                }
                 "--merge" => out.merge = true,
                 "--shard" => out.shard = Some(Shard::parse(&value("--shard")?)?),
                 "--first-seed" => {
@@ -172,10 +180,10 @@ impl CliArgs {
     /// finished run: handle it before applying flags to an experiment) or
     /// if the seeds from `--first-seed` overflow.
     pub fn apply(&self, mut experiment: Experiment) -> Result<Experiment, ExperimentError> {
-        if let Some(dir) = &self.claims {
+        if let Some(dir) = self.claims.as_ref().or(self.lambda_rule.as_ref()) {
             return Err(ExperimentError::Usage(format!(
-                "--claims {}: checks a finished run without training; use \
-                 `cargo run --example experiment -- --claims DIR`",
+                "--claims / --lambda-rule {}: read a finished run without training; use \
+                 `cargo run --example experiment -- --claims DIR` (or --lambda-rule DIR)",
                 dir.display()
             )));
         }
@@ -256,6 +264,9 @@ pub fn run_preset_example(name: &str) -> ExitCode {
     }
     if let Some(dir) = &args.claims {
         return crate::claims::run_claims_command(dir);
+    }
+    if let Some(dir) = &args.lambda_rule {
+        return crate::lambda_rule::run_lambda_rule_command(dir);
     }
     if args.config.is_some() || args.preset.is_some() {
         eprintln!("--config and --preset are for the `experiment` example\n{USAGE}");

@@ -137,6 +137,7 @@ pub mod cli;
 pub mod config;
 pub mod error;
 pub mod flight;
+pub mod lambda_rule;
 pub mod plots;
 pub mod presets;
 pub mod records;

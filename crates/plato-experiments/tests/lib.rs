@@ -5,6 +5,7 @@ mod cli;
 mod common;
 mod config;
 mod kill;
+mod lambda_rule;
 mod presets;
 mod records;
 mod runner;
