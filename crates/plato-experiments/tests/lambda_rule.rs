@@ -55,7 +55,7 @@ fn chooses_the_largest_lambda_before_the_cost_rises() {
     assert_eq!(lambdas, vec![0.0, 3.0, 10.0, 30.0, 100.0]);
     assert!((c.rows[0].task_cost.mean - 101.0).abs() < 1e-12);
     assert!(
-        (c.rows[3].rise - 0.29 / 1.01).abs() < 1e-9,
+        (c.rows[3].rise - 30.0 / 101.0).abs() < 1e-9,
         "{}",
         c.rows[3].rise
     );
