@@ -1,13 +1,9 @@
 //! Online adaptation of PLATO's KL weight `λ`: the paper's rule for
 //! choosing `λ` ("raise it until the teacher's task cost starts to rise"),
-//! applied at every control step instead of once over tuning runs.
+//! applied during training instead of once over tuning runs.
 //!
-//! At each step both MPC solves are available: the teacher's `π_λ` (task
-//! cost plus `λ` times the KL to the learner) and the label's `π*` (task cost
-//! alone), both planned from the same state. The relative rise of the
-//! teacher plan's task cost over the label plan's,
-//! `r = (J(π_λ) − J(π*)) / max(J(π*), 1)`, says what following the learner
-//! costs right now. With a tolerated rise `δ` the weight moves in log space,
+//! A relative task-cost rise `r` says what following the learner costs. With
+//! a tolerated rise `δ` the weight moves in log space,
 //!
 //! ```text
 //! log λ ← clamp(log λ + η · clamp((δ − r) / δ, −1, 1), log λ_min, log λ_max)
@@ -15,14 +11,37 @@
 //!
 //! so `λ` grows while the learner's pull is cheap (the learner has earned
 //! trust: the teacher then flies more like the learner, as DAgger does) and
-//! shrinks within a few steps where it is expensive (near obstacles, or while
-//! the learner is still poor), keeping training flights safe. The method's
-//! own `λ` is the starting value, and the adapted value carries over across
-//! iterations (it is reset only with the trainer).
+//! shrinks where it is expensive. The method's own `λ` is the starting
+//! value. Two signals ([`RiseSignal`]):
+//!
+//! * [`RiseSignal::Executed`] (default): after each iteration, the mean task
+//!   cost per step of the executed training flight against that of
+//!   iteration 0 (the expert's own flight, before any learner exists):
+//!   exactly the quantity of the paper's rule, one update per iteration.
+//! * [`RiseSignal::Plan`]: at every control step, the teacher plan's task
+//!   cost `J(π_λ)` against the label plan's `J(π*)` from the same state,
+//!   `r = (J(π_λ) − J(π*)) / max(J(π*), 1)`. Measured on tuning seeds this
+//!   signal is weak (the KL term bends only the first control, the rest of
+//!   the plan re-optimises, so `r` stays small) and `λ` runs to its maximum:
+//!   the teacher then flies like DAgger 1-0 and crashes as often (see
+//!   docs/RESULTS.md). Kept for that comparison.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{AlgoError, check_f64};
+
+/// Which task-cost rise drives the adaptation (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RiseSignal {
+    /// The executed flight's mean task cost per step of each iteration
+    /// against iteration 0's; one update per iteration.
+    #[default]
+    Executed,
+    /// The teacher plan's task cost against the label plan's at every
+    /// control step.
+    Plan,
+}
 
 /// Settings of the online `λ` adaptation (off by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -32,9 +51,13 @@ pub struct LambdaAdaptation {
     /// Tolerated relative task-cost rise `δ` of the teacher's plan over the
     /// label's, in `[0, 10]`; 0 (default) keeps `λ` fixed.
     pub cost_rise: f64,
-    /// Largest change of `log λ` per control step `η`, in `(0, 1]`.
-    /// Default 0.01 (an e-fold change takes at least 100 steps, 3 s).
+    /// Largest change of `log λ` per update `η`, in `(0, 1]`. Default
+    /// `ln 2` (at most a doubling or halving per iteration with
+    /// [`RiseSignal::Executed`]; use about 0.01 per step with
+    /// [`RiseSignal::Plan`]).
     pub rate: f64,
+    /// Which rise drives the updates. Default [`RiseSignal::Executed`].
+    pub signal: RiseSignal,
     /// Smallest `λ`, in `(0, 1e9]`. Default 1.
     pub lambda_min: f64,
     /// Largest `λ`, in `[lambda_min, 1e9]`. Default 1e4.
@@ -45,7 +68,8 @@ impl Default for LambdaAdaptation {
     fn default() -> Self {
         Self {
             cost_rise: 0.0,
-            rate: 0.01,
+            rate: std::f64::consts::LN_2,
+            signal: RiseSignal::Executed,
             lambda_min: 1.0,
             lambda_max: 1e4,
         }
@@ -99,14 +123,16 @@ impl LambdaAdaptation {
         )
     }
 
-    /// The weight after one step at `lambda` that observed the teacher's
-    /// plan task cost `teacher_cost` and the label's `label_cost`; `lambda`
-    /// unchanged if either cost is not finite.
-    pub fn update(&self, lambda: f64, teacher_cost: f64, label_cost: f64) -> f64 {
-        if !(self.enabled() && teacher_cost.is_finite() && label_cost.is_finite()) {
+    /// The weight after one update at `lambda` that observed the task cost
+    /// `cost` against the reference `reference` (teacher plan against label
+    /// plan, or executed flight against iteration 0): rise
+    /// `(cost − reference) / max(reference, 1)`. `lambda` unchanged if
+    /// adaptation is off or either cost is not finite.
+    pub fn update(&self, lambda: f64, cost: f64, reference: f64) -> f64 {
+        if !(self.enabled() && cost.is_finite() && reference.is_finite()) {
             return lambda;
         }
-        let rise = (teacher_cost - label_cost) / label_cost.max(1.0);
+        let rise = (cost - reference) / reference.max(1.0);
         let step = self.rate * ((self.cost_rise - rise) / self.cost_rise).clamp(-1.0, 1.0);
         (lambda.max(self.lambda_min) * step.exp()).clamp(self.lambda_min, self.lambda_max)
     }

@@ -132,7 +132,7 @@ pub use cost::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 pub use diagnostics::{DiagnosticsConfig, DiagnosticsReport};
 pub use error::AlgoError;
 pub use evaluation::{evaluate_policy, evaluation_world, trace_evaluation_flight};
-pub use lambda::LambdaAdaptation;
+pub use lambda::{LambdaAdaptation, RiseSignal};
 pub use method::{ActionSource, Method};
 pub use observation::Observer;
 pub use observer::{StepInfo, StepObserver};

@@ -21,6 +21,7 @@ use crate::evaluation::evaluate_policy;
 use crate::flight::{
     CommandState, Control, Failure, SendScene, build_world, failure, normal4, safe_state_near,
 };
+use crate::lambda::RiseSignal;
 use crate::method::{ActionSource, Method};
 use crate::observation::Observer;
 use crate::observer::{StepInfo, StepObserver};
@@ -184,6 +185,9 @@ pub struct Trainer {
     diagnostics: Option<DiagnosticsState>,
     /// PLATO's current KL weight (adapted online if configured).
     lambda_now: f64,
+    /// Mean task cost per step of iteration 0's flight (the reference of
+    /// [`RiseSignal::Executed`]).
+    reference_cost: Option<f64>,
     rng_action: ChaCha8Rng,
     rng_obs: ChaCha8Rng,
     rng_mix: ChaCha8Rng,
@@ -268,6 +272,7 @@ impl Trainer {
             label_solver,
             label_failures: 0,
             lambda_now: method.lambda(),
+            reference_cost: None,
             diagnostics: if config.diagnostics.enabled() {
                 Some(DiagnosticsState::new(config.diagnostics, t.horizon, t.mpc)?)
             } else {
@@ -458,6 +463,7 @@ impl Trainer {
         let mut tally = c.tally;
         tally.failures = self.expert.failures() + self.teacher.failures() + self.label_failures
             - c.failures_before;
+        self.adapt_lambda(i, tally.cost_sum / tally.steps.max(1) as f64);
         let fit_started = Instant::now();
         let loss = self.fit(i)?;
         let wall_fit_s = fit_started.elapsed().as_secs_f64();
@@ -512,6 +518,25 @@ impl Trainer {
                 - wall_eval_s)
                 .max(0.0),
         })
+    }
+
+    /// [`RiseSignal::Executed`]: after iteration `i` with mean task cost
+    /// per step `cost`, move PLATO's `λ` (iteration 0 sets the reference).
+    fn adapt_lambda(&mut self, i: usize, cost: f64) {
+        let adaptation = self.config.teacher.lambda_adaptation;
+        if !(adaptation.enabled()
+            && adaptation.signal == RiseSignal::Executed
+            && matches!(self.method, Method::Plato { .. }))
+        {
+            return;
+        }
+        match self.reference_cost {
+            None if i == 0 => self.reference_cost = Some(cost),
+            Some(reference) => {
+                self.lambda_now = adaptation.update(self.lambda_now, cost, reference);
+            }
+            None => {}
+        }
     }
 
     fn steps_per(&self, seconds: f64) -> usize {
@@ -820,7 +845,7 @@ impl Trainer {
                         }
                     });
                     let adaptation = &config.teacher.lambda_adaptation;
-                    if adaptation.enabled() {
+                    if adaptation.enabled() && adaptation.signal == RiseSignal::Plan {
                         let label_cost = if label_from_solver {
                             label_solver.solution().stats.task_cost
                         } else {

@@ -1,6 +1,8 @@
 //! Online adaptation of PLATO's KL weight.
 
-use plato_algos::{AlgoError, EvalConfig, LambdaAdaptation, Method, Trainer, TrainerConfig};
+use plato_algos::{
+    AlgoError, EvalConfig, LambdaAdaptation, Method, RiseSignal, Trainer, TrainerConfig,
+};
 
 #[test]
 fn off_by_default_and_then_lambda_is_fixed() {
@@ -68,10 +70,7 @@ fn invalid_settings_are_refused_by_name() {
     }
 }
 
-/// 3 iterations of 3 s: λ is reported, fixed without adaptation and moving
-/// within its bounds with it.
-#[test]
-fn trainer_reports_the_lambda_it_used() {
+fn short() -> TrainerConfig {
     let mut config = TrainerConfig {
         iterations: 3,
         flight_time_s: 3.0,
@@ -83,6 +82,14 @@ fn trainer_reports_the_lambda_it_used() {
         ..TrainerConfig::quick()
     };
     config.training.epochs = 5;
+    config
+}
+
+/// 3 iterations of 3 s with the per-step plan signal: λ is reported, fixed
+/// without adaptation and moving within its bounds with it.
+#[test]
+fn plan_signal_moves_lambda_every_step() {
+    let mut config = short();
     let method = Method::Plato { lambda: 10.0 };
     let fixed = Trainer::new(config.clone(), method, 2)
         .unwrap()
@@ -92,6 +99,7 @@ fn trainer_reports_the_lambda_it_used() {
     assert_eq!(fixed[0].mean_lambda, 0.0);
     assert!(fixed[1..].iter().all(|r| r.mean_lambda == 10.0));
     let mut adaptation = LambdaAdaptation::with_cost_rise(0.05);
+    adaptation.signal = RiseSignal::Plan;
     adaptation.rate = 0.05;
     adaptation.lambda_max = 100.0;
     config.teacher.lambda_adaptation = adaptation;
@@ -99,18 +107,55 @@ fn trainer_reports_the_lambda_it_used() {
         .unwrap()
         .run(&mut ())
         .unwrap();
-    assert_eq!(adapted[0], {
-        let mut r = fixed[0].clone();
-        r.wall_time_s = adapted[0].wall_time_s;
-        r.wall_teacher_mpc_s = adapted[0].wall_teacher_mpc_s;
-        r.wall_label_mpc_s = adapted[0].wall_label_mpc_s;
-        r.wall_fit_s = adapted[0].wall_fit_s;
-        r.wall_eval_s = adapted[0].wall_eval_s;
-        r.wall_other_s = adapted[0].wall_other_s;
-        r
-    });
+    let mut first = adapted[0].clone();
+    first.clear_wall_times();
+    let mut expected = fixed[0].clone();
+    expected.clear_wall_times();
+    assert_eq!(first, expected);
     for r in &adapted[1..] {
         assert!(r.mean_lambda != 10.0, "{}", r.mean_lambda);
         assert!((1.0..=100.0).contains(&r.mean_lambda), "{}", r.mean_lambda);
+    }
+}
+
+/// The executed signal updates once per iteration from the flights' mean
+/// task cost against iteration 0's: exactly `update(λ, cost_i, cost_0)`.
+#[test]
+fn executed_signal_moves_lambda_once_per_iteration() {
+    let mut config = short();
+    let adaptation = LambdaAdaptation::with_cost_rise(0.1);
+    config.teacher.lambda_adaptation = adaptation;
+    let r = Trainer::new(config, Method::Plato { lambda: 10.0 }, 5)
+        .unwrap()
+        .run(&mut ())
+        .unwrap();
+    assert_eq!(r[0].mean_lambda, 0.0);
+    assert_eq!(r[1].mean_lambda, 10.0);
+    let next = adaptation.update(10.0, r[1].mean_task_cost, r[0].mean_task_cost);
+    assert!(next != 10.0);
+    assert!(
+        (r[2].mean_lambda - next).abs() < 1e-12 * next,
+        "{} vs {next}",
+        r[2].mean_lambda
+    );
+}
+
+/// Adaptation concerns PLATO only: other methods are unchanged by it.
+#[test]
+fn adaptation_leaves_other_methods_alone() {
+    let mut config = short();
+    let plain = Trainer::new(config.clone(), Method::Supervised, 1)
+        .unwrap()
+        .run(&mut ())
+        .unwrap();
+    config.teacher.lambda_adaptation = LambdaAdaptation::with_cost_rise(0.1);
+    let adapted = Trainer::new(config, Method::Supervised, 1)
+        .unwrap()
+        .run(&mut ())
+        .unwrap();
+    for (mut a, mut b) in plain.into_iter().zip(adapted) {
+        a.clear_wall_times();
+        b.clear_wall_times();
+        assert_eq!(a, b);
     }
 }
