@@ -133,6 +133,13 @@ pub struct DiagnosticsReport {
     pub label_vs_expert_samples: usize,
     /// Mean gap of those labels to the shadow expert MPC's mean, rad/s.
     pub label_vs_expert_mpc_rad_s: f64,
+    /// Mean share of the teacher's pull that those labels keep: with `e`
+    /// the shadow expert's mean, `t` the teacher's and `l` the label's,
+    /// `(l − e)·(t − e) / |t − e|²` (0: the label is the expert's, 1: it is
+    /// the teacher's), over steps where `|t − e| > 1` rad/s.
+    pub label_pull_share: f64,
+    /// Steps entering `label_pull_share`.
+    pub label_pull_samples: usize,
 }
 
 /// Running sums of one iteration.
@@ -150,6 +157,8 @@ pub(crate) struct DiagnosticsTally {
     pub(crate) own_flight_time_s: f64,
     pub(crate) label_vs_expert_samples: usize,
     pub(crate) label_vs_expert_gap: f64,
+    pub(crate) label_pull_samples: usize,
+    pub(crate) label_pull_share: f64,
 }
 
 impl DiagnosticsTally {
@@ -171,6 +180,8 @@ impl DiagnosticsTally {
             own_flight_time_s: mean(self.own_flight_time_s, self.own_flights),
             label_vs_expert_samples: self.label_vs_expert_samples,
             label_vs_expert_mpc_rad_s: mean(self.label_vs_expert_gap, self.label_vs_expert_samples),
+            label_pull_share: mean(self.label_pull_share, self.label_pull_samples),
+            label_pull_samples: self.label_pull_samples,
         }
     }
 }
@@ -213,7 +224,8 @@ impl DiagnosticsState {
     }
 
     /// Steps the shadow expert MPC at `x` and, at measured steps, compares
-    /// `label_mean` (solved from the teacher's plan) with its mean.
+    /// `label_mean` (solved from the teacher's plan) with its mean, and
+    /// measures how much of the teacher's pull (`teacher_mean`) it keeps.
     pub(crate) fn shadow_expert(
         &mut self,
         quad: &Quadrotor,
@@ -221,11 +233,20 @@ impl DiagnosticsState {
         x: &State,
         step: usize,
         label_mean: &Control,
+        teacher_mean: &Control,
     ) {
-        let expert = self.shadow.step(quad, cost, &(), 0.0, x);
-        if self.samples_step(step) && expert.mean.iter().all(|v| v.is_finite()) {
-            self.tally.label_vs_expert_samples += 1;
-            self.tally.label_vs_expert_gap += (label_mean - expert.mean).norm();
+        let expert = self.shadow.step(quad, cost, &(), 0.0, x).mean;
+        if !(self.samples_step(step) && expert.iter().all(|v| v.is_finite())) {
+            return;
+        }
+        let t = &mut self.tally;
+        t.label_vs_expert_samples += 1;
+        t.label_vs_expert_gap += (label_mean - expert).norm();
+        let pull = teacher_mean - expert;
+        let pull2 = pull.norm_squared();
+        if pull2 > 1.0 {
+            t.label_pull_samples += 1;
+            t.label_pull_share += (label_mean - expert).dot(&pull) / pull2;
         }
     }
 

@@ -957,7 +957,8 @@ impl Trainer {
             && label_from_solver
             && let Some(l) = &label
         {
-            d.shadow_expert(quad, &cost, &x, step, &l.mean);
+            let teacher_mean = adaptive_g.as_ref().map_or(l.mean, |a| a.mean);
+            d.shadow_expert(quad, &cost, &x, step, &l.mean, &teacher_mean);
         }
         if let Some(d) = diagnostics.as_mut()
             && d.samples_step(step)

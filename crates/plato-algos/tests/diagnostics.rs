@@ -63,6 +63,8 @@ fn diagnostics_measure_without_changing_the_run() {
             if matches!(method, Method::Plato { .. }) && m.iteration > 0 {
                 assert_eq!(d.label_vs_expert_samples, 7, "{d:?}");
                 assert!(d.label_vs_expert_mpc_rad_s.is_finite());
+                assert!(d.label_pull_samples <= d.label_vs_expert_samples);
+                assert!(d.label_pull_share.is_finite());
             } else {
                 assert_eq!(d.label_vs_expert_samples, 0, "{d:?}");
             }
