@@ -190,12 +190,15 @@ pub struct TeacherConfig {
     /// also sets the scale of the labels' precisions, hence of the learner's
     /// covariance and of the KL weight: `λ` acts relative to `α`).
     pub mpc: plato_ilqg::MpcConfig,
-    /// If true (default), PLATO's label solve `π*` starts from the adaptive
-    /// teacher's plan of the same step (its KL term only bends the first
-    /// control, so the rest of that plan is a good guess) with
-    /// `label_iterations` iterations; if false, `π*` keeps its own
-    /// receding-horizon warm start. Only used by [`Method::Plato`](crate::Method::Plato)
-    /// with `λ > 0`.
+    /// If false (default), PLATO's label `π*` is the expert MPC with its
+    /// own receding-horizon warm start, as in the paper ("a second MPC
+    /// solve without the KL term labels the data"). If true, `π*` is a
+    /// KL-free iLQG solve started from the adaptive teacher's plan of the
+    /// same step with `label_iterations` iterations (one solve cheaper per
+    /// step, but measured on tuning seeds such labels keep part of the
+    /// teacher's pull toward the learner and the learner ends clearly worse:
+    /// see docs/RESULTS.md). Only used by
+    /// [`Method::Plato`](crate::Method::Plato) with `λ > 0`.
     pub label_from_teacher_plan: bool,
     /// Iterations of the label solve when `label_from_teacher_plan`, in
     /// `1..=1000`. Default 1.
@@ -221,7 +224,7 @@ impl Default for TeacherConfig {
                 first_step_iterations: 30,
                 ..plato_ilqg::MpcConfig::default()
             },
-            label_from_teacher_plan: true,
+            label_from_teacher_plan: false,
             label_iterations: 1,
             adaptive: AdaptiveSolve::Mpc,
             lambda_adaptation: LambdaAdaptation::default(),
@@ -457,6 +460,13 @@ impl CommandConfig {
     }
 }
 
+/// Default Adam-step budget of each refit ([`TrainConfig::step_budget`]):
+/// 4000 minibatch steps (at most 100 epochs). Chosen on tuning seeds
+/// against the former 100 full epochs per iteration: final MTTF and
+/// training crashes within their 95 % intervals at a quarter of the wall
+/// time (docs/RESULTS.md, docs/experiments/fit_schedule/).
+pub const DEFAULT_FIT_STEP_BUDGET: usize = 4000;
+
 /// Everything about a training run except the method and the seed.
 ///
 /// The defaults are the paper's forest (laser) experiment at full scale: 10
@@ -490,7 +500,8 @@ pub struct TrainerConfig {
     pub sample_actions: bool,
     /// The learner's architecture (seed ignored).
     pub policy: MlpConfig,
-    /// The learner's training per iteration (seed ignored).
+    /// The learner's training per iteration (seed ignored). Default: Adam
+    /// with at most 100 epochs and [`DEFAULT_FIT_STEP_BUDGET`] steps.
     pub training: TrainConfig,
     /// Evaluation of the learned policies.
     pub evaluation: EvalConfig,
@@ -505,6 +516,31 @@ pub struct TrainerConfig {
     /// Opt-in learning diagnostics (off by default; see
     /// [`DiagnosticsConfig`]).
     pub diagnostics: DiagnosticsConfig,
+    /// A change of world and task partway through training (the paper's
+    /// canyon-to-forest switching experiment); none by default.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub switch: Option<WorldSwitch>,
+}
+
+/// A change of world during training (Fig. 3c of the paper: "the vehicle
+/// switches from the canyon to the forest halfway through training").
+///
+/// From iteration `at_iteration` on, the reset-free training flight goes on
+/// in `world` with the task `cost` (the learner, its dataset and the
+/// iteration count carry over; the vehicle starts a new flight at the new
+/// world's start, its seed derived from the run's), and every later
+/// iteration's policy is evaluated in that world, so each record evaluates
+/// its policy in the world of its iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSwitch {
+    /// First iteration flown and evaluated in the new world, in
+    /// `1..=iterations − 1`.
+    pub at_iteration: usize,
+    /// The world from then on (its seed is replaced by a derived one).
+    pub world: WorldConfig,
+    /// The task from then on (e.g. [`TaskCostConfig::forest`]).
+    pub cost: TaskCostConfig,
 }
 
 impl Default for TrainerConfig {
@@ -524,6 +560,7 @@ impl Default for TrainerConfig {
             policy: MlpConfig::default(),
             training: TrainConfig {
                 epochs: 100,
+                step_budget: DEFAULT_FIT_STEP_BUDGET,
                 ..TrainConfig::default()
             },
             evaluation: EvalConfig::default(),
@@ -532,11 +569,25 @@ impl Default for TrainerConfig {
             commands: None,
             quadrotor: QuadrotorParams::default(),
             diagnostics: DiagnosticsConfig::default(),
+            switch: None,
         }
     }
 }
 
 impl TrainerConfig {
+    /// The configuration in force at `iteration`: this one, or, from a
+    /// [`WorldSwitch`]'s iteration on, with its world and task.
+    pub fn for_iteration(&self, iteration: usize) -> std::borrow::Cow<'_, TrainerConfig> {
+        match &self.switch {
+            Some(s) if iteration >= s.at_iteration => std::borrow::Cow::Owned(TrainerConfig {
+                world: s.world,
+                cost: s.cost,
+                ..self.clone()
+            }),
+            _ => std::borrow::Cow::Borrowed(self),
+        }
+    }
+
     /// The forest with the laser (the default).
     pub fn forest_laser() -> Self {
         Self::default()
@@ -608,6 +659,21 @@ impl TrainerConfig {
         self.reset.validate()?;
         self.envelope.validate()?;
         self.diagnostics.validate()?;
+        if let Some(s) = &self.switch {
+            check_usize(
+                "WorldSwitch::at_iteration",
+                s.at_iteration,
+                1,
+                self.iterations.saturating_sub(1).max(1),
+            )?;
+            let world = match &s.world {
+                WorldConfig::Forest(c) => c.validate(),
+                WorldConfig::Canyon(c) => c.validate(),
+                WorldConfig::Switching(c) => c.validate(),
+            };
+            world.map_err(|e| AlgoError::config("WorldSwitch::world", e, "a valid WorldConfig"))?;
+            s.cost.validate()?;
+        }
         if let Some(c) = &self.commands {
             c.validate()?;
         }

@@ -30,6 +30,7 @@ pub fn evaluation_world(
     flight: usize,
 ) -> Result<Box<dyn Scene + Send + Sync>, AlgoError> {
     config.validate()?;
+    let config = &*config.for_iteration(iteration);
     let (world_seed, _) = eval_seeds(config, seed, iteration, flight);
     build_world(&config.world, world_seed)
 }
@@ -81,6 +82,7 @@ pub fn evaluate_policy<P: Policy<4> + Sync + ?Sized>(
     seed: u64,
     iteration: usize,
 ) -> Result<EvalReport, AlgoError> {
+    let config = &*config.for_iteration(iteration);
     let (quad, observer) = evaluation_setup(config)?;
     if policy.observation_dim() != observer.dim() {
         return Err(AlgoError::config(
@@ -216,6 +218,7 @@ fn fly_numbered_flight<P: Policy<4> + ?Sized>(
     on_state: &mut dyn FnMut(&State),
     on_step: &mut dyn FnMut(&PolicyStep<'_>),
 ) -> Result<(f64, f64), AlgoError> {
+    let config = &*config.for_iteration(iteration);
     let (quad, observer) = evaluation_setup(config)?;
     let cap_steps = ((config.evaluation.max_flight_time_s / quad.dt()).round() as usize).max(1);
     let (world_seed, noise_seed) = eval_seeds(config, seed, iteration, flight);

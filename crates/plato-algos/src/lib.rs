@@ -125,8 +125,9 @@ mod teacher;
 pub mod trainer;
 
 pub use config::{
-    AdaptiveSolve, CommandConfig, EvalConfig, FlightEnvelope, LocalMapConfig, NoiseConfig,
-    ObservationKind, ResetConfig, TeacherConfig, TrainerConfig,
+    AdaptiveSolve, CommandConfig, DEFAULT_FIT_STEP_BUDGET, EvalConfig, FlightEnvelope,
+    LocalMapConfig, NoiseConfig, ObservationKind, ResetConfig, TeacherConfig, TrainerConfig,
+    WorldSwitch,
 };
 pub use cost::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 pub use diagnostics::{DiagnosticsConfig, DiagnosticsReport};

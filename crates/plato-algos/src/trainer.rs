@@ -169,6 +169,9 @@ struct Flight {
 ///   sensor's dependence on the state ignored in `K_s`.
 pub struct Trainer {
     config: TrainerConfig,
+    /// The configuration of the current iteration (differs from `config`
+    /// after a [`WorldSwitch`](crate::WorldSwitch)).
+    active: TrainerConfig,
     method: Method,
     seed: u64,
     quad: Quadrotor,
@@ -294,6 +297,7 @@ impl Trainer {
             hover,
             last_loss: 0.0,
             current: None,
+            active: config.clone(),
             config,
             method,
             seed,
@@ -314,7 +318,7 @@ impl Trainer {
         let x = safe_state_near(
             scene.as_ref(),
             0.0,
-            &self.config,
+            &self.active,
             command.as_ref().map(|c| &c.value),
         )?;
         scene.advance(&quadrotor::position(&x));
@@ -384,6 +388,24 @@ impl Trainer {
         self.steps_per(self.config.flight_time_s)
     }
 
+    /// Enters the world of iteration `i` (a [`WorldSwitch`](crate::WorldSwitch)
+    /// starts a new flight in its world, seeded from the run's seed).
+    fn enter_world(&mut self, i: usize) -> Result<(), AlgoError> {
+        let Some(switch) = self.config.switch else {
+            return Ok(());
+        };
+        if i < switch.at_iteration || self.active.world == switch.world {
+            return Ok(());
+        }
+        self.active = self.config.for_iteration(i).into_owned();
+        if !self.method.is_episodic() {
+            let world = derive(self.seed, Stream::World, 1, 0);
+            let scene = build_world(&self.active.world, world)?;
+            self.flight = Some(self.new_flight(scene)?);
+        }
+        Ok(())
+    }
+
     fn begin_iteration(&mut self) -> InProgress {
         match self.current {
             Some(c) => c,
@@ -421,8 +443,9 @@ impl Trainer {
                 "a reset-free method (MPC-GPS trains in episodes: use run_iteration)",
             ));
         }
-        let mut c = self.begin_iteration();
         let i = self.iteration;
+        self.enter_world(i)?;
+        let mut c = self.begin_iteration();
         let beta = self.method.beta(i, self.config.iterations);
         let crashed = self.training_step(i, c.steps, beta, None, observer, &mut c.tally)?;
         c.steps += 1;
@@ -444,11 +467,12 @@ impl Trainer {
     ) -> Result<IterationRecord, AlgoError> {
         let i = self.iteration;
         let beta = self.method.beta(i, self.config.iterations);
+        self.enter_world(i)?;
         let mut c = self.begin_iteration();
         if let Some(d) = self.diagnostics.as_mut()
             && self.fits > 0
         {
-            d.sample_own_flights(&self.policy, &self.config, self.seed, i, &self.quad)?;
+            d.sample_own_flights(&self.policy, &self.active, self.seed, i, &self.quad)?;
         }
         if self.method.is_episodic() {
             self.run_episodes(i, observer, &mut c.tally)?;
@@ -578,7 +602,7 @@ impl Trainer {
         let steps = self.steps_per(self.config.flight_time_s / conditions as f64);
         let mut step_index = 0;
         for c in 0..conditions {
-            let scene = build_world(&self.config.world, self.conditions[c].world_seed)?;
+            let scene = build_world(&self.active.world, self.conditions[c].world_seed)?;
             // The same command sequence in every episode of a condition.
             self.rng_cmd =
                 ChaCha8Rng::seed_from_u64(derive(self.seed, Stream::Command, c as u64 + 1, 0));
@@ -666,7 +690,7 @@ impl Trainer {
         tally: &mut Tally,
     ) -> Result<bool, AlgoError> {
         let Trainer {
-            config,
+            active: config,
             method,
             quad,
             observer: obs_builder,

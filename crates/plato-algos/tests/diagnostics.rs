@@ -18,6 +18,8 @@ fn tiny(diagnostics: DiagnosticsConfig) -> TrainerConfig {
         ..TrainerConfig::quick()
     };
     c.training.epochs = 5;
+    // Labels from the teacher's plan, so the shadow-expert comparison runs.
+    c.teacher.label_from_teacher_plan = true;
     c
 }
 

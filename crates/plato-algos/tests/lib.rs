@@ -8,3 +8,4 @@ mod lambda;
 mod learning;
 mod observation;
 mod strategies;
+mod switch;

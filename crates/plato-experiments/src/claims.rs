@@ -73,11 +73,14 @@
 //!    reach iterations are shown).
 //! 5. *"Prior methods that directly execute π_θ during training experience
 //!    many crashes [after the switch to the forest] … PLATO experiences on
-//!    average less than one crash."* Switching world only. The switch
-//!    iteration `i_s = ⌊L_canyon / (v* · T)⌋` is the iteration in which the
-//!    nominal training position (target speed `v*` times training time,
-//!    the flight being reset-free) enters the first forest section of
-//!    length-`L_canyon` canyon; `i_s ≥ N` makes the claim N/A. For each
+//!    average less than one crash."* Experiments that switch worlds only.
+//!    The switch iteration `i_s` is the trainer's
+//!    [`WorldSwitch::at_iteration`](plato_algos::WorldSwitch) (the
+//!    switching preset: canyon for the first half of training, then forest);
+//!    for plato-world's distance-based switching track it is nominal,
+//!    `⌊L_canyon / (v* · T)⌋`, the iteration in which the target speed `v*`
+//!    times training time enters the first forest section after a
+//!    length-`L_canyon` canyon. `i_s ≥ N` makes the claim N/A. For each
 //!    DAgger and coaching arm, PLATO's training crashes summed over
 //!    iterations `i_s..N` minus that arm's, paired by seed (seeds missing
 //!    one of those iterations are left out): strict rule, below 0.

@@ -5,7 +5,7 @@
 //! |---|---|---|---|
 //! | `canyon_laser` | Fig. 3a | canyon, laser | PLATO λ=10, supervised, DAgger ×4, coaching ×4 (λ=10) |
 //! | `canyon_camera` | Fig. 3b | canyon, camera | same |
-//! | `switching_camera` | Fig. 3c | canyon → forest → canyon, camera | same |
+//! | `switching_camera` | Fig. 3c | canyon (first half of training) → forest, camera | same |
 //! | `forest_laser` | Fig. 3d | forest, laser | same |
 //! | `forest_camera` | Fig. 3e | forest, camera | same |
 //! | `forest_laser_commands` | Fig. 3f | forest, laser + velocity commands | same |
@@ -23,20 +23,19 @@
 //! and 8 evaluation flights capped at 30 s). Output folders:
 //! `results/<name>` (quick) and `results/<name>_paper` (paper).
 //!
-//! Choices where the paper is silent: the KL weight λ = 10 (a quick scan
-//! on the forest with the camera over λ ∈ {1, 10, 100, 1000, 10000}: λ = 1
-//! behaves like supervised learning, λ ≥ 100 starts to crash during
-//! training like DAgger; the paper's rule is to raise λ until the
-//! teacher's cost rises), except `forest_camera`, which uses λ = 20 (a scan
-//! over λ ∈ {10, 20, 30, 50} on its quick preset: λ = 20 reaches DAgger
-//! 1-0's MTTF within its interval with under one training crash per
-//! iteration; see docs/RESULTS.md), the evaluation cap, the noise levels (control 5
-//! rad/s, quaternion 0.01, velocities 0.05, laser 0.05 m, camera 0.01), and
-//! the switching world's section lengths: at paper scale the canyon lasts
-//! the first 5 iterations (1200 m at 2 m/s), then 3 iterations of forest
-//! (720 m), then canyon again; evaluation flights start at the track's
-//! start, so they fly the first canyon section. The files were written by
-//! `presets/generate.py`.
+//! Choices where the paper is silent, each made on tuning seeds (from
+//! 1000, never the reported 0-9) with the configs in docs/experiments/:
+//! the KL weight λ = 10 for every preset, by the paper's own rule (raise λ
+//! until the teacher's task cost rises; `cargo run --release --example
+//! experiment -- --lambda-rule results/tune_lambda_scan` after running
+//! `docs/experiments/tuning/lambda_scan.toml` on the forest with the laser:
+//! λ = 10 raises it by 4 %, λ = 15 by 10 %, λ = 20 by 19 %); the same λ
+//! for coaching; the evaluation cap; the noise levels (control 5 rad/s,
+//! quaternion 0.01, velocities 0.05, laser 0.05 m, camera 0.01). The
+//! switching preset switches by training iteration: the canyon at 6 m/s
+//! for the first half of training, then the forest at 2 m/s (see
+//! `ExperimentConfig::trainer_config`). The TOML files are the source of
+//! the presets (edit them directly).
 
 use crate::config::{Experiment, ExperimentConfig};
 use crate::error::ExperimentError;

@@ -280,13 +280,11 @@ fn missing_methods_seeds_and_iterations_are_not_applicable() {
     );
 }
 
-const SWITCHING_EXTRA: &str =
-    "[trainer.world.Switching]\ncanyon_length = 480.0\nforest_length = 240.0\n";
-
 #[test]
 fn switching_claim_holds_fails_or_is_out_of_reach() {
-    // 2 m/s x 120 s = 240 m per iteration: the forest starts at iteration 2.
-    let a = arms("switching", 4, FOREST, SWITCHING_EXTRA);
+    // The switching kind: canyon for iterations 0-1, forest from 2 on.
+    let a = arms("switching", 4, FOREST, "");
+    assert_eq!(a[0].trainer.switch.map(|s| s.at_iteration), Some(2));
     let mut r = Vec::new();
     fill(&mut r, &a[0], 4, |s, i| {
         (usize::from(i == 3 && s == 0), 30.0)
@@ -312,10 +310,35 @@ fn switching_claim_holds_fails_or_is_out_of_reach() {
         verdicts(&check_claims(&a, &r), 5),
         [Verdict::Fail, Verdict::Fail]
     );
+    // plato-world's distance-based switching track (a library user's
+    // configuration): 2 m/s x 120 s = 240 m per iteration, so a 480 m
+    // canyon switches at iteration 2 as well.
+    let track = |canyon_length: f64| -> Vec<Arm> {
+        let mut a = arms("forest", 4, FOREST, "");
+        for arm in &mut a {
+            arm.trainer.world = plato_world::WorldConfig::Switching(plato_world::SwitchingConfig {
+                canyon_length,
+                forest_length: 240.0,
+                ..plato_world::SwitchingConfig::default()
+            });
+        }
+        a
+    };
+    let mut r2 = Vec::new();
+    fill(&mut r2, &a[0], 4, |s, i| {
+        (usize::from(i == 3 && s == 0), 30.0)
+    });
+    for arm in &a[1..] {
+        fill(&mut r2, arm, 4, |s, i| {
+            (if i >= 2 { 6 + s as usize } else { 0 }, 30.0)
+        });
+    }
+    assert_eq!(
+        verdicts(&check_claims(&track(480.0), &r2), 5),
+        [Verdict::Pass, Verdict::Pass]
+    );
     // A canyon longer than the whole training flight.
-    let far = "[trainer.world.Switching]\ncanyon_length = 5000.0\n";
-    let a = arms("switching", 4, FOREST, far);
-    let results = check_claims(&a, &r);
+    let results = check_claims(&track(5000.0), &r);
     assert_eq!(verdicts(&results, 5), [Verdict::NotApplicable]);
     assert!(
         one(&results, 5)

@@ -91,13 +91,14 @@ fn special_presets_set_what_they_study() {
     let g = load_preset("mpc_gps_forest", Scale::Paper).expect("loads");
     assert!(g.arms.iter().any(|a| a.method.is_episodic()));
     let s = load_preset("switching_camera", Scale::Paper).expect("loads");
-    match s.arms[0].trainer.world {
-        plato_world::WorldConfig::Switching(w) => {
-            // Canyon for the first half of training (10 x 120 s at 2 m/s = 2400 m).
-            assert_eq!(w.canyon_length, 1200.0);
-        }
-        other => panic!("{other:?}"),
-    }
+    // Canyon at 6 m/s for the first half of training, then forest at 2 m/s.
+    let t = &s.arms[0].trainer;
+    assert!(matches!(t.world, plato_world::WorldConfig::Canyon(_)));
+    assert_eq!(t.cost.target_speed_m_s, 6.0);
+    let switch = t.switch.expect("switches worlds");
+    assert_eq!(switch.at_iteration, 5);
+    assert!(matches!(switch.world, plato_world::WorldConfig::Forest(_)));
+    assert_eq!(switch.cost.target_speed_m_s, 2.0);
 }
 
 #[test]

@@ -120,11 +120,15 @@ pub(super) fn all(arms: &[Arm], records: &[IterationRecord]) -> Vec<ClaimResult>
     for b in &baselines {
         out.push(claim4(&data, plato, b, iterations));
     }
-    if let Some(c) = arms.iter().find_map(|a| match a.trainer.world {
+    if let Some(s) = arms.iter().find_map(|a| a.trainer.switch) {
+        // A switch by iteration (the switching preset): exact.
+        out.extend(claim5(&data, plato, arms, Ok(s.at_iteration), iterations));
+    } else if let Some(c) = arms.iter().find_map(|a| match a.trainer.world {
         WorldConfig::Switching(c) => Some(c),
         _ => None,
     }) {
-        out.extend(claim5(&data, plato, arms, c.canyon_length, iterations));
+        // A switch by distance: nominal (from the target speed).
+        out.extend(claim5(&data, plato, arms, Err(c.canyon_length), iterations));
     }
     let sensor_platos: Vec<&Arm> = arms
         .iter()
@@ -433,7 +437,7 @@ fn claim5(
     data: &Data,
     plato: &Arm,
     arms: &[Arm],
-    canyon_length_m: f64,
+    switch: Result<usize, f64>,
     iterations: usize,
 ) -> Vec<ClaimResult> {
     let mixtures: Vec<&Arm> = arms.iter().filter(|a| is_mixture(a)).collect();
@@ -444,18 +448,23 @@ fn claim5(
             "no DAgger or coaching method in this experiment",
         )];
     }
-    let metres_per_iteration = plato.trainer.cost.target_speed_m_s * plato.trainer.flight_time_s;
-    if metres_per_iteration <= 0.0 {
-        return vec![na(5, plato.label.as_str(), "the target speed is 0")];
-    }
-    let switch = (canyon_length_m / metres_per_iteration).floor() as usize;
+    let switch = match switch {
+        Ok(at_iteration) => at_iteration,
+        Err(canyon_length_m) => {
+            let metres_per_iteration =
+                plato.trainer.cost.target_speed_m_s * plato.trainer.flight_time_s;
+            if metres_per_iteration <= 0.0 {
+                return vec![na(5, plato.label.as_str(), "the target speed is 0")];
+            }
+            (canyon_length_m / metres_per_iteration).floor() as usize
+        }
+    };
     if switch >= iterations {
         return vec![na(
             5,
             plato.label.as_str(),
             format!(
-                "the training flight never reaches the forest: switch at iteration {switch} \
-                 (canyon {canyon_length_m} m at {metres_per_iteration} m per iteration), \
+                "the training flight never reaches the forest: switch at iteration {switch}, \
                  {iterations} iterations"
             ),
         )];

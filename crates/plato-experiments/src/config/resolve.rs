@@ -3,10 +3,12 @@
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use plato_algos::{CommandConfig, NoiseConfig, ObservationKind, TaskCostConfig, TrainerConfig};
+use plato_algos::{
+    CommandConfig, NoiseConfig, ObservationKind, TaskCostConfig, TrainerConfig, WorldSwitch,
+};
 use plato_world::{
     CameraConfig, CanyonConfig, ForestConfig, LaserConfig, ProprioceptiveNoise, SensorConfig,
-    SwitchingConfig, WorldConfig,
+    WorldConfig,
 };
 use serde::Serialize;
 
@@ -151,31 +153,37 @@ impl ExperimentConfig {
     ///
     /// Task per world: forest [`TaskCostConfig::forest`] (2 m/s along +x);
     /// canyon [`TaskCostConfig::canyon`] (6 m/s along the centre line, with
-    /// centring); switching: the forest's 2 m/s (safe in both sections)
-    /// along the centre line with the canyon's centring (this crate's
-    /// choice; the paper gives no target for the switching world).
+    /// centring); switching, by training iteration as the paper describes
+    /// it ("the vehicle switches from the canyon to the forest halfway
+    /// through training"): the canyon at 6 m/s for the first
+    /// `iterations / 2` iterations, then the forest at 2 m/s (a
+    /// [`WorldSwitch`]; each iteration's policy is evaluated in the world of
+    /// that iteration). The paper's "and then switches back to the forest"
+    /// is read as a slip of the pen for "stays in the forest": there is one
+    /// switch. The distance-based `SwitchingConfig` world of plato-world
+    /// (canyon, forest, canyon, ... along one track) is not used by this
+    /// kind.
     pub fn trainer_config(&self) -> TrainerConfig {
-        let (world, cost) = match self.world {
+        let (world, cost, switch) = match self.world {
             WorldKind::Forest => (
                 WorldConfig::Forest(ForestConfig::default()),
                 TaskCostConfig::forest(),
+                None,
             ),
             WorldKind::Canyon => (
                 WorldConfig::Canyon(CanyonConfig::default()),
                 TaskCostConfig::canyon(),
+                None,
             ),
-            WorldKind::Switching => {
-                let canyon = TaskCostConfig::canyon();
-                (
-                    WorldConfig::Switching(SwitchingConfig::default()),
-                    TaskCostConfig {
-                        follow_track: true,
-                        centring_gain_per_s: canyon.centring_gain_per_s,
-                        max_centring_speed_m_s: canyon.max_centring_speed_m_s,
-                        ..TaskCostConfig::forest()
-                    },
-                )
-            }
+            WorldKind::Switching => (
+                WorldConfig::Canyon(CanyonConfig::default()),
+                TaskCostConfig::canyon(),
+                (self.iterations >= 2).then(|| WorldSwitch {
+                    at_iteration: self.iterations / 2,
+                    world: WorldConfig::Forest(ForestConfig::default()),
+                    cost: TaskCostConfig::forest(),
+                }),
+            ),
         };
         let defaults = TrainerConfig::default();
         TrainerConfig {
@@ -198,6 +206,7 @@ impl ExperimentConfig {
                 ..defaults.evaluation
             },
             commands: self.commands.then(CommandConfig::default),
+            switch,
             ..defaults
         }
     }
