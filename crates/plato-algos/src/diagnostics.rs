@@ -41,6 +41,7 @@ use crate::cost::TaskCost;
 use crate::error::{AlgoError, check_usize};
 use crate::evaluation::fly_evaluation_flight;
 use crate::flight::Control;
+use crate::teacher::{Gauss, precision_of};
 
 /// What to measure (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -140,6 +141,9 @@ pub struct DiagnosticsReport {
     pub label_pull_share: f64,
     /// Steps entering `label_pull_share`.
     pub label_pull_samples: usize,
+    /// Mean ratio of the traces of the label's precision and the shadow
+    /// expert's (the weights of the regression; 1: equally weighted).
+    pub label_precision_ratio: f64,
 }
 
 /// Running sums of one iteration.
@@ -159,6 +163,8 @@ pub(crate) struct DiagnosticsTally {
     pub(crate) label_vs_expert_gap: f64,
     pub(crate) label_pull_samples: usize,
     pub(crate) label_pull_share: f64,
+    pub(crate) label_precision_samples: usize,
+    pub(crate) label_precision_ratio: f64,
 }
 
 impl DiagnosticsTally {
@@ -182,6 +188,7 @@ impl DiagnosticsTally {
             label_vs_expert_mpc_rad_s: mean(self.label_vs_expert_gap, self.label_vs_expert_samples),
             label_pull_share: mean(self.label_pull_share, self.label_pull_samples),
             label_pull_samples: self.label_pull_samples,
+            label_precision_ratio: mean(self.label_precision_ratio, self.label_precision_samples),
         }
     }
 }
@@ -232,10 +239,11 @@ impl DiagnosticsState {
         cost: &TaskCost<'_>,
         x: &State,
         step: usize,
-        label_mean: &Control,
+        label: &Gauss,
         teacher_mean: &Control,
     ) {
-        let expert = self.shadow.step(quad, cost, &(), 0.0, x).mean;
+        let shadow = self.shadow.step(quad, cost, &(), 0.0, x);
+        let (expert, label_mean) = (shadow.mean, &label.mean);
         if !(self.samples_step(step) && expert.iter().all(|v| v.is_finite())) {
             return;
         }
@@ -247,6 +255,14 @@ impl DiagnosticsState {
         if pull2 > 1.0 {
             t.label_pull_samples += 1;
             t.label_pull_share += (label_mean - expert).dot(&pull) / pull2;
+        }
+        if let (Some(pl), Some(pe)) = (
+            precision_of(&label.covariance),
+            precision_of(&shadow.covariance),
+        ) && pe.trace() > 0.0
+        {
+            t.label_precision_samples += 1;
+            t.label_precision_ratio += pl.trace() / pe.trace();
         }
     }
 

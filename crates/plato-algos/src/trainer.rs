@@ -982,7 +982,7 @@ impl Trainer {
             && let Some(l) = &label
         {
             let teacher_mean = adaptive_g.as_ref().map_or(l.mean, |a| a.mean);
-            d.shadow_expert(quad, &cost, &x, step, &l.mean, &teacher_mean);
+            d.shadow_expert(quad, &cost, &x, step, l, &teacher_mean);
         }
         if let Some(d) = diagnostics.as_mut()
             && d.samples_step(step)
