@@ -18,6 +18,7 @@ pub const MAX_LAMBDA: f64 = 1e9;
 /// | [`DaggerCoaching`](Method::DaggerCoaching) | per step: `u ~ π*` with prob. `β_i`, else `u ~ π_θ` | `π_λ` (the coach) |
 /// | [`Plato`](Method::Plato) | `u ~ π_λ` | `π*` |
 /// | [`MpcGps`](Method::MpcGps) | `u ~ π_λ^GPS` (episodic, deterministic resets) | `π_λ^GPS` |
+/// | [`PlatoEpisodic`](Method::PlatoEpisodic) | `u ~ π_λ` (MPC-GPS's episodes and resets) | `π*` |
 ///
 /// * `π*` is the MPC (max-entropy iLQG) controller for the task cost alone,
 ///   solved from the true state `x_t`.
@@ -77,6 +78,17 @@ pub enum Method {
         /// Number of fixed start states (episodes per iteration), in `1..=64`.
         conditions: usize,
     },
+    /// PLATO on MPC-GPS's episodic conditions: the same fixed start states,
+    /// worlds and resets as [`MpcGps`](Method::MpcGps) with the same
+    /// `conditions`, PLATO's teacher `π_λ` and label `π*`. Against MPC-GPS
+    /// it isolates the algorithms from the resets; against
+    /// [`Plato`](Method::Plato), the resets from the algorithm.
+    PlatoEpisodic {
+        /// KL weight, in `[0, 1e9]`.
+        lambda: f64,
+        /// Number of fixed start states (episodes per iteration), in `1..=64`.
+        conditions: usize,
+    },
 }
 
 /// Which controller produced an action (executed or label).
@@ -107,6 +119,9 @@ impl Method {
             Method::MpcGps { lambda, conditions } => {
                 format!("mpc_gps(lambda={lambda},conditions={conditions})")
             }
+            Method::PlatoEpisodic { lambda, conditions } => {
+                format!("plato_episodic(lambda={lambda},conditions={conditions})")
+            }
         }
     }
 
@@ -116,7 +131,8 @@ impl Method {
             Method::Supervised | Method::Dagger { .. } => 0.0,
             Method::DaggerCoaching { lambda, .. }
             | Method::Plato { lambda }
-            | Method::MpcGps { lambda, .. } => lambda,
+            | Method::MpcGps { lambda, .. }
+            | Method::PlatoEpisodic { lambda, .. } => lambda,
         }
     }
 
@@ -132,22 +148,40 @@ impl Method {
             Method::Dagger { schedule } | Method::DaggerCoaching { schedule, .. } => {
                 schedule.beta(iteration, iterations)
             }
-            Method::Plato { lambda: 0.0 } => 1.0,
-            Method::Plato { .. } | Method::MpcGps { .. } => 0.0,
+            Method::Plato { lambda: 0.0 } | Method::PlatoEpisodic { lambda: 0.0, .. } => 1.0,
+            Method::Plato { .. } | Method::MpcGps { .. } | Method::PlatoEpisodic { .. } => 0.0,
         }
     }
 
-    /// Whether training is episodic with deterministic resets (MPC-GPS only).
+    /// Whether training is episodic with deterministic resets (MPC-GPS and
+    /// PLATO on its conditions).
     pub fn is_episodic(&self) -> bool {
-        matches!(self, Method::MpcGps { .. })
+        self.conditions().is_some()
+    }
+
+    /// The fixed start conditions of an episodic method.
+    pub fn conditions(&self) -> Option<usize> {
+        match *self {
+            Method::MpcGps { conditions, .. } | Method::PlatoEpisodic { conditions, .. } => {
+                Some(conditions)
+            }
+            _ => None,
+        }
+    }
+
+    /// Whether the method is PLATO (reset-free or episodic): executes the
+    /// adaptive teacher `π_λ` and labels with `π*`.
+    pub fn is_plato(&self) -> bool {
+        matches!(self, Method::Plato { .. } | Method::PlatoEpisodic { .. })
     }
 
     /// Which controller labels the dataset.
     pub fn label_source(&self) -> ActionSource {
         match self {
-            Method::Supervised | Method::Dagger { .. } | Method::Plato { .. } => {
-                ActionSource::Expert
-            }
+            Method::Supervised
+            | Method::Dagger { .. }
+            | Method::Plato { .. }
+            | Method::PlatoEpisodic { .. } => ActionSource::Expert,
             Method::DaggerCoaching { .. } | Method::MpcGps { .. } => ActionSource::Adaptive,
         }
     }
@@ -176,6 +210,10 @@ impl Method {
             Method::MpcGps { lambda, conditions } => {
                 lam("Method::MpcGps::lambda", lambda)?;
                 check_usize("Method::MpcGps::conditions", conditions, 1, 64)
+            }
+            Method::PlatoEpisodic { lambda, conditions } => {
+                lam("Method::PlatoEpisodic::lambda", lambda)?;
+                check_usize("Method::PlatoEpisodic::conditions", conditions, 1, 64)
             }
         }
     }

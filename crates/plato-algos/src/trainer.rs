@@ -260,7 +260,8 @@ impl Trainer {
         let label_solver = Ilqg::new(t.horizon, label_config)
             .map_err(|e| AlgoError::config("TeacherConfig::mpc", e, "a valid IlqgConfig"))?;
         let conditions = match method {
-            Method::MpcGps { conditions, .. } => (0..conditions)
+            Method::MpcGps { conditions, .. } | Method::PlatoEpisodic { conditions, .. } => (0
+                ..conditions)
                 .map(|c| Condition {
                     world_seed: derive(seed, Stream::GpsWorld, c as u64, 0),
                     previous: Rollout::default(),
@@ -596,8 +597,14 @@ impl Trainer {
         observer: &mut dyn StepObserver,
         tally: &mut Tally,
     ) -> Result<(), AlgoError> {
-        let Method::MpcGps { lambda, conditions } = self.method else {
+        let Some(conditions) = self.method.conditions() else {
             return Ok(());
+        };
+        // MPC-GPS's KL weight on the linearised learner; PLATO on the same
+        // episodes keeps its own first-control KL (no linearised prior).
+        let gps_lambda = match self.method {
+            Method::MpcGps { lambda, .. } => Some(lambda),
+            _ => None,
         };
         let steps = self.steps_per(self.config.flight_time_s / conditions as f64);
         let mut step_index = 0;
@@ -608,10 +615,11 @@ impl Trainer {
                 ChaCha8Rng::seed_from_u64(derive(self.seed, Stream::Command, c as u64 + 1, 0));
             let flight = self.new_flight(scene)?;
             self.flight = Some(flight);
-            let prior = if lambda > 0.0 && self.fits > 0 {
-                self.linearise(&self.conditions[c].previous)?
-            } else {
-                None
+            let prior = match gps_lambda {
+                Some(lambda) if lambda > 0.0 && self.fits > 0 => self
+                    .linearise(&self.conditions[c].previous)?
+                    .map(|p| (p, lambda)),
+                _ => None,
             };
             let mut rollout = Rollout {
                 states: Vec::with_capacity(steps),
@@ -621,7 +629,7 @@ impl Trainer {
                 if let Some(f) = &self.flight {
                     rollout.states.push(f.x);
                 }
-                let gps = prior.as_ref().map(|p| (p, t, lambda));
+                let gps = prior.as_ref().map(|(p, lambda)| (p, t, *lambda));
                 let crashed =
                     self.training_step(iteration, step_index, 0.0, gps, observer, tally)?;
                 rollout.observations.extend_from_slice(&self.obs);
@@ -746,7 +754,7 @@ impl Trainer {
             Method::Supervised => (false, false),
             Method::Dagger { .. } => (false, true),
             Method::DaggerCoaching { .. } => (fitted && lambda > 0.0, true),
-            Method::Plato { .. } => (fitted && lambda > 0.0, false),
+            Method::Plato { .. } | Method::PlatoEpisodic { .. } => (fitted && lambda > 0.0, false),
             Method::MpcGps { .. } => (gps.is_some(), false),
         };
         let learner = if (uses_prior && !matches!(method, Method::MpcGps { .. })) || mixes {
@@ -801,7 +809,7 @@ impl Trainer {
                     adaptive_g = Some(a);
                 }
             }
-            Method::Plato { .. } if first_knot && uses_prior => {
+            Method::Plato { .. } | Method::PlatoEpisodic { .. } if first_knot && uses_prior => {
                 let e = timed(&mut tally.label_s, || {
                     expert.step(quad, &cost, &(), 0.0, &x)
                 });
@@ -822,7 +830,7 @@ impl Trainer {
                     }
                 }
             }
-            Method::Plato { .. } => {
+            Method::Plato { .. } | Method::PlatoEpisodic { .. } => {
                 if let (true, Some(l)) = (uses_prior, learner) {
                     let a = timed(&mut tally.teacher_s, || {
                         adaptive_step(teacher, quad, &cost, &l, lambda, &x)
@@ -919,15 +927,18 @@ impl Trainer {
                     (ActionSource::Learner, learner)
                 }
             }
-            Method::Plato { .. } | Method::MpcGps { .. } => match adaptive_g {
-                Some(a) => (ActionSource::Adaptive, Some(a)),
-                None => (ActionSource::Expert, expert_g),
-            },
+            Method::Plato { .. } | Method::PlatoEpisodic { .. } | Method::MpcGps { .. } => {
+                match adaptive_g {
+                    Some(a) => (ActionSource::Adaptive, Some(a)),
+                    None => (ActionSource::Expert, expert_g),
+                }
+            }
         };
         let (label_src, label) = match method {
-            Method::Supervised | Method::Dagger { .. } | Method::Plato { .. } => {
-                (ActionSource::Expert, expert_g)
-            }
+            Method::Supervised
+            | Method::Dagger { .. }
+            | Method::Plato { .. }
+            | Method::PlatoEpisodic { .. } => (ActionSource::Expert, expert_g),
             Method::DaggerCoaching { .. } | Method::MpcGps { .. } => match adaptive_g {
                 Some(a) => (ActionSource::Adaptive, Some(a)),
                 None => (ActionSource::Expert, expert_g),

@@ -413,3 +413,42 @@ fn envelope_exits_are_counted_apart_from_crashes() {
     let (plain, _) = run(tiny(), Method::Supervised, 3);
     assert!(plain.iter().all(|r| r.training_envelope_exits == 0));
 }
+
+/// PLATO on MPC-GPS's episodes: the same start states and worlds as MPC-GPS
+/// (one per condition, each episode starting at x = 0 and ending at a crash),
+/// PLATO's teacher acting and the expert labelling.
+#[test]
+fn plato_episodic_flies_mpc_gps_episodes_with_plato_roles() {
+    let mut config = tiny();
+    config.iterations = 2;
+    let episodic = Method::PlatoEpisodic {
+        lambda: 10.0,
+        conditions: 2,
+    };
+    let gps = Method::MpcGps {
+        lambda: 10.0,
+        conditions: 2,
+    };
+    let (_, seen) = run(config.clone(), episodic, 4);
+    let (_, seen_gps) = run(config, gps, 4);
+    // Each episode starts where MPC-GPS's does.
+    let starts = |s: &[Seen]| -> Vec<[f64; 3]> {
+        s.iter()
+            .enumerate()
+            .filter(|(k, x)| *k == 0 || (x.state[0] < s[k - 1].state[0] - 0.5))
+            .map(|(_, x)| [x.state[0], x.state[1], x.state[2]])
+            .collect()
+    };
+    let a = starts(&seen);
+    assert!(a.len() >= 4, "two episodes per iteration: {a:?}");
+    assert_eq!(a[..2], starts(&seen_gps)[..2]);
+    // Iteration 1: the adaptive teacher acts, the expert labels.
+    let later: Vec<&Seen> = seen.iter().filter(|s| s.iteration == 1).collect();
+    assert!(!later.is_empty());
+    assert!(later.iter().all(|s| s.executed == ActionSource::Adaptive));
+    assert!(
+        later
+            .iter()
+            .all(|s| s.labelled.is_none() || s.labelled == Some(ActionSource::Expert))
+    );
+}

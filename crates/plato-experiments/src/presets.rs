@@ -11,7 +11,7 @@
 //! | `forest_laser_commands` | Fig. 3f | forest, laser + velocity commands | same |
 //! | `lambda_sensitivity` | Fig. 4 | forest, camera | PLATO λ ∈ {1, 3, 10, 30, 100} (quick: {1, 10, 100}) |
 //! | `full_state_vs_observation` | Fig. 5a | forest, laser vs full state + local map | PLATO λ=10, both observations |
-//! | `mpc_gps_forest` | Fig. 5b | forest, laser | PLATO λ=10, MPC-GPS λ=10 with 4 conditions (quick: 2) |
+//! | `mpc_gps_forest` | Fig. 5b | forest, laser | PLATO λ=10 reset-free and on MPC-GPS's episodes, MPC-GPS λ=10; 4 conditions (quick: 2) |
 //!
 //! Scales: [`Scale::Paper`] is the paper's protocol (10 seeds, 10
 //! iterations of 2 minutes, 20 evaluation flights capped at 60 s; the cap

@@ -147,11 +147,20 @@ pub(super) fn all(arms: &[Arm], records: &[IterationRecord]) -> Vec<ClaimResult>
     if !full.is_empty() {
         out.push(claim7(&data, plato, &full, iterations));
     }
+    // PLATO on MPC-GPS's own episodic conditions, if the experiment has it,
+    // is compared with MPC-GPS too: that comparison isolates the algorithms
+    // from the resets.
+    let episodic = arms
+        .iter()
+        .find(|a| matches!(a.method, Method::PlatoEpisodic { lambda, .. } if lambda > 0.0));
     for g in arms
         .iter()
         .filter(|a| matches!(a.method, Method::MpcGps { .. }))
     {
         out.push(claim8(&data, plato, g, iterations));
+        if let Some(e) = episodic {
+            out.push(claim8(&data, e, g, iterations));
+        }
     }
     out
 }

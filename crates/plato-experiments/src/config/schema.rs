@@ -127,6 +127,10 @@ pub enum MethodKind {
     /// MPC-GPS (episodic, deterministic resets). Needs `lambda` and
     /// `conditions`.
     MpcGps,
+    /// PLATO on MPC-GPS's episodic conditions (same start states, worlds
+    /// and resets as `mpc_gps` with the same `conditions`). Needs `lambda`
+    /// and `conditions`.
+    PlatoEpisodic,
 }
 
 impl MethodKind {
@@ -138,6 +142,7 @@ impl MethodKind {
             MethodKind::Coaching => "coaching",
             MethodKind::Plato => "plato",
             MethodKind::MpcGps => "mpc_gps",
+            MethodKind::PlatoEpisodic => "plato_episodic",
         }
     }
 }
@@ -247,10 +252,13 @@ impl MethodSpec {
         let lambda_range = "a KL weight in [0, 1e9]";
         let uses_lambda = matches!(
             self.kind,
-            MethodKind::Plato | MethodKind::Coaching | MethodKind::MpcGps
+            MethodKind::Plato
+                | MethodKind::Coaching
+                | MethodKind::MpcGps
+                | MethodKind::PlatoEpisodic
         );
         let uses_schedule = matches!(self.kind, MethodKind::Dagger | MethodKind::Coaching);
-        let uses_conditions = self.kind == MethodKind::MpcGps;
+        let uses_conditions = matches!(self.kind, MethodKind::MpcGps | MethodKind::PlatoEpisodic);
         let lambda = match (uses_lambda, self.lambda) {
             (true, Some(l)) => {
                 check_f64(
@@ -287,6 +295,7 @@ impl MethodSpec {
             MethodKind::Coaching => Method::DaggerCoaching { schedule, lambda },
             MethodKind::Plato => Method::Plato { lambda },
             MethodKind::MpcGps => Method::MpcGps { lambda, conditions },
+            MethodKind::PlatoEpisodic => Method::PlatoEpisodic { lambda, conditions },
         };
         method.validate().map_err(|e| ExperimentError::Trainer {
             context: field.to_string(),
