@@ -70,10 +70,36 @@ pub fn plot_svg(summary: &Summary, metric: Metric, title: &str) -> Result<String
         Metric::Mttf => MTTF_SVG,
         Metric::Crashes => CRASHES_SVG,
     };
-    let err = |e: &dyn std::fmt::Display| ExperimentError::Plot {
+    let all: Vec<usize> = (0..summary.methods.len()).collect();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (820, 520)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_error(name, &e))?;
+        draw_panel(&root, summary, metric, &all, title, 20, name)?;
+        root.present().map_err(|e| plot_error(name, &e))?;
+    }
+    Ok(svg)
+}
+
+fn plot_error(name: &str, e: &dyn std::fmt::Display) -> ExperimentError {
+    ExperimentError::Plot {
         name: name.to_string(),
         message: e.to_string(),
-    };
+    }
+}
+
+/// Draws `metric` for the methods at `methods` (indices into
+/// `summary.methods`, which also pick the colours) into `area`.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    summary: &Summary,
+    metric: Metric,
+    methods: &[usize],
+    title: &str,
+    title_size: u32,
+    name: &str,
+) -> Result<(), ExperimentError> {
+    let err = |e: &dyn std::fmt::Display| plot_error(name, e);
     let max_it = summary.rows.iter().map(|r| r.iteration).max().unwrap_or(0);
     let mut y_max = summary
         .rows
@@ -90,96 +116,165 @@ pub fn plot_svg(summary: &Summary, metric: Metric, title: &str) -> Result<String
     let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
     let x0 = -0.3;
     let x1 = max_it as f64 + 0.3;
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", title_size))
+        .margin(14)
+        .x_label_area_size(42)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, 0.0..y_max)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("iteration")
+        .y_desc(metric.axis())
+        .x_labels((max_it + 1).min(11))
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(|e| err(&e))?;
+    if metric == Metric::Mttf
+        && let Some(cap) = summary.max_flight_time_s
+    {
+        chart
+            .draw_series(LineSeries::new(
+                [(x0, cap), (x1, cap)],
+                BLACK.mix(0.35).stroke_width(1),
+            ))
+            .map_err(|e| err(&e))?;
+    }
+    // Bands are clipped to what the metric can be: [0, cap] for the MTTF,
+    // [0, inf) for crashes.
+    let top = match metric {
+        Metric::Mttf => summary.max_flight_time_s.unwrap_or(f64::INFINITY),
+        Metric::Crashes => f64::INFINITY,
+    };
+    for &k in methods {
+        let method = &summary.methods[k];
+        let c = colour(k);
+        let pts: Vec<(f64, f64, f64, f64)> = summary
+            .rows_of(method)
+            .map(|r| {
+                let (m, lo, hi) = metric.value(r);
+                (
+                    r.iteration as f64,
+                    m,
+                    lo.clamp(0.0, top),
+                    hi.clamp(0.0, top),
+                )
+            })
+            .filter(|(_, m, lo, hi)| m.is_finite() && lo.is_finite() && hi.is_finite())
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
+        band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
+        if pts.iter().any(|p| p.3 > p.2) {
+            chart
+                .draw_series(std::iter::once(Polygon::new(band, c.mix(0.15))))
+                .map_err(|e| err(&e))?;
+        }
+        let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
+        chart
+            .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(method.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2)));
+        chart
+            .draw_series(PointSeries::of_element(line, 3, c, &|p, s, st| {
+                Circle::new(p, s, st.filled())
+            }))
+            .map_err(|e| err(&e))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// File name of the multi-panel figure.
+pub const PANELS_SVG: &str = "panels.svg";
+
+/// The method groups of the multi-panel figure: DAgger arms, coaching arms
+/// and the rest (PLATO, supervised, MPC-GPS, ...), as indices into
+/// `summary.methods`; the first PLATO arm is drawn in every group as the
+/// reference. Empty groups are left out.
+pub fn panel_groups(summary: &Summary) -> Vec<(&'static str, Vec<usize>)> {
+    let family = |m: &str| {
+        if m.starts_with("dagger(") {
+            1
+        } else if m.starts_with("coaching(") {
+            2
+        } else {
+            0
+        }
+    };
+    let plato = summary.methods.iter().position(|m| m.starts_with("plato("));
+    let names = ["PLATO and the others", "DAgger", "DAgger with coaching"];
+    let mut out = Vec::new();
+    for (g, name) in names.iter().enumerate() {
+        let mut members: Vec<usize> = (0..summary.methods.len())
+            .filter(|&k| family(&summary.methods[k]) == g)
+            .collect();
+        if members.is_empty() {
+            continue;
+        }
+        if let Some(p) = plato
+            && !members.contains(&p)
+        {
+            members.insert(0, p);
+        }
+        out.push((*name, members));
+    }
+    out
+}
+
+/// A multi-panel figure like the paper's Fig. 3: MTTF (top row) and
+/// training crashes (bottom row) against the iteration, one column per
+/// method group of [`panel_groups`], so that ten methods stay legible.
+///
+/// # Errors
+/// [`ExperimentError::Plot`] if drawing fails.
+pub fn panels_svg(summary: &Summary) -> Result<String, ExperimentError> {
+    let groups = panel_groups(summary);
+    let columns = groups.len().max(1);
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (820, 520)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(&e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
-            .margin(14)
-            .x_label_area_size(42)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, 0.0..y_max)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("iteration")
-            .y_desc(metric.axis())
-            .x_labels((max_it + 1).min(11))
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(|e| err(&e))?;
-        if metric == Metric::Mttf
-            && let Some(cap) = summary.max_flight_time_s
-        {
-            chart
-                .draw_series(LineSeries::new(
-                    [(x0, cap), (x1, cap)],
-                    BLACK.mix(0.35).stroke_width(1),
-                ))
-                .map_err(|e| err(&e))?;
-        }
-        for (k, method) in summary.methods.iter().enumerate() {
-            let c = colour(k);
-            let rows: Vec<&SummaryRow> = summary.rows_of(method).collect();
-            // Bands are clipped to what the metric can be: [0, cap] for the
-            // MTTF, [0, inf) for crashes.
-            let top = match metric {
-                Metric::Mttf => summary.max_flight_time_s.unwrap_or(f64::INFINITY),
-                Metric::Crashes => f64::INFINITY,
-            };
-            let pts: Vec<(f64, f64, f64, f64)> = rows
-                .iter()
-                .map(|r| {
-                    let (m, lo, hi) = metric.value(r);
-                    (
-                        r.iteration as f64,
-                        m,
-                        lo.clamp(0.0, top),
-                        hi.clamp(0.0, top),
-                    )
-                })
-                .filter(|(_, m, lo, hi)| m.is_finite() && lo.is_finite() && hi.is_finite())
-                .collect();
-            if pts.is_empty() {
-                continue;
+        let root =
+            SVGBackend::with_string(&mut svg, (560 * columns as u32, 900)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_error(PANELS_SVG, &e))?;
+        let root = root
+            .titled(&summary.name, ("sans-serif", 22))
+            .map_err(|e| plot_error(PANELS_SVG, &e))?;
+        let cells = root.split_evenly((2, columns));
+        for (col, (name, members)) in groups.iter().enumerate() {
+            for (row, metric) in [Metric::Mttf, Metric::Crashes].into_iter().enumerate() {
+                let what = match metric {
+                    Metric::Mttf => "MTTF",
+                    Metric::Crashes => "training crashes",
+                };
+                draw_panel(
+                    &cells[row * columns + col],
+                    summary,
+                    metric,
+                    members,
+                    &format!("{name}: {what}"),
+                    16,
+                    PANELS_SVG,
+                )?;
             }
-            let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
-            band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
-            if pts.iter().any(|p| p.3 > p.2) {
-                chart
-                    .draw_series(std::iter::once(Polygon::new(band, c.mix(0.15))))
-                    .map_err(|e| err(&e))?;
-            }
-            let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
-            chart
-                .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
-                .map_err(|e| err(&e))?
-                .label(method.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2))
-                });
-            chart
-                .draw_series(PointSeries::of_element(line, 3, c, &|p, s, st| {
-                    Circle::new(p, s, st.filled())
-                }))
-                .map_err(|e| err(&e))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(|e| err(&e))?;
-        root.present().map_err(|e| err(&e))?;
+        root.present().map_err(|e| plot_error(PANELS_SVG, &e))?;
     }
     Ok(svg)
 }
 
-/// Writes `mttf.svg` and `crashes.svg` for `summary` into `dir`; returns
-/// their paths.
+/// Writes `mttf.svg`, `crashes.svg` and the multi-panel `panels.svg` for
+/// `summary` into `dir`; returns their paths.
 ///
 /// # Errors
 /// [`ExperimentError::Plot`] or [`ExperimentError::Io`].
@@ -195,5 +290,8 @@ pub fn write_plots(summary: &Summary, dir: &Path) -> Result<Vec<PathBuf>, Experi
         write_atomic(&path, &svg)?;
         out.push(path);
     }
+    let path = dir.join(PANELS_SVG);
+    write_atomic(&path, &panels_svg(summary)?)?;
+    out.push(path);
     Ok(out)
 }

@@ -27,6 +27,9 @@ pub struct SummaryRow {
     pub crashes: Interval,
     /// Mean fraction of evaluation flights that reached the cap.
     pub completed_fraction: f64,
+    /// Mean distance flown along the track per evaluation flight (m),
+    /// averaged over seeds.
+    pub mean_distance_m: f64,
 }
 
 /// Wall-clock totals of one method: sums over its records (every seed and
@@ -159,6 +162,14 @@ impl Summary {
                     mttf_s: mean_interval(&mttf, level),
                     crashes: mean_interval(&crashes, level),
                     completed_fraction: completed,
+                    mean_distance_m: rs
+                        .iter()
+                        .map(|r| {
+                            let d = &r.eval_distances_m;
+                            d.iter().sum::<f64>() / d.len().max(1) as f64
+                        })
+                        .sum::<f64>()
+                        / rs.len().max(1) as f64,
                 });
             }
         }
@@ -217,6 +228,7 @@ impl Summary {
             "MTTF (s)",
             "crashes / iteration",
             "capped flights",
+            "distance (m)",
         ];
         let body = rows
             .iter()
@@ -228,6 +240,7 @@ impl Summary {
                     fmt_interval(&r.mttf_s, 1),
                     fmt_interval(&r.crashes, 2),
                     format!("{:.0} %", r.completed_fraction * 100.0),
+                    format!("{:.0}", r.mean_distance_m),
                 ]
             })
             .collect();

@@ -1,7 +1,7 @@
 //! Summary tables and plots from synthetic records.
 
 use plato_algos::IterationRecord;
-use plato_experiments::plots::{Metric, plot_svg};
+use plato_experiments::plots::{Metric, panel_groups, panels_svg, plot_svg};
 use plato_experiments::{Summary, student_t_quantile};
 
 fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) -> IterationRecord {
@@ -18,7 +18,7 @@ fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) 
         mttf_s: mttf,
         mttf_std_s: 0.0,
         eval_flight_times_s: vec![mttf, mttf],
-        eval_distances_m: vec![1.0, 1.0],
+        eval_distances_m: vec![mttf, 3.0 * mttf],
         eval_completed: usize::from(mttf >= 10.0) * 2,
         dataset_size: 100,
         mean_teacher_kl: 0.0,
@@ -79,6 +79,9 @@ fn summary_matches_a_hand_computation_and_ignores_record_order() {
     assert_eq!(finals.len(), 2);
     assert_eq!(finals[1].iteration, 1);
     assert!((finals[1].completed_fraction - 1.0).abs() < 1e-12);
+    // Mean distance per flight: (m + 3 m) / 2 = 2 m per seed, averaged.
+    assert!((finals[1].mean_distance_m - 20.0).abs() < 1e-12);
+    assert!((finals[0].mean_distance_m - 2.0 * 4.0).abs() < 1e-12);
 }
 
 #[test]
@@ -114,4 +117,45 @@ fn plots_are_svg_with_one_line_per_method() {
     assert!(plot_svg(&one, Metric::Mttf, "one").is_ok());
     let empty = Summary::new(None, &[], 0.95);
     assert!(plot_svg(&empty, Metric::Crashes, "empty").is_ok());
+}
+
+/// The multi-panel figure groups DAgger and coaching arms apart from the
+/// rest, with PLATO drawn in every group as the reference.
+#[test]
+fn panels_group_methods_with_plato_in_each() {
+    let mut rs = Vec::new();
+    for m in [
+        "plato(lambda=10)",
+        "supervised",
+        "dagger(one_zero)",
+        "dagger(linear_half)",
+        "coaching(one_zero,lambda=10)",
+    ] {
+        for seed in 0..3 {
+            for it in 0..2 {
+                rs.push(record(m, seed, it, 5.0 + it as f64, seed as usize));
+            }
+        }
+    }
+    let s = Summary::new(None, &rs, 0.95);
+    let groups = panel_groups(&s);
+    let names: Vec<&str> = groups.iter().map(|g| g.0).collect();
+    assert_eq!(
+        names,
+        ["PLATO and the others", "DAgger", "DAgger with coaching"]
+    );
+    let label = |k: usize| s.methods[k].as_str();
+    for (_, members) in &groups {
+        assert_eq!(label(members[0]), "plato(lambda=10)");
+    }
+    assert_eq!(groups[1].1.len(), 3);
+    assert_eq!(groups[2].1.len(), 2);
+    let svg = panels_svg(&s).expect("panels");
+    assert!(svg.starts_with("<svg"));
+    for title in ["DAgger: MTTF", "DAgger with coaching: training crashes"] {
+        assert!(svg.contains(title), "{title}");
+    }
+    // Without DAgger or coaching arms there is one column.
+    let only = Summary::new(None, &rs[..12], 0.95);
+    assert_eq!(panel_groups(&only).len(), 1);
 }
