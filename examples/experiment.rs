@@ -5,6 +5,7 @@
 //! cargo run --example experiment -- --preset forest_laser --paper --resume
 //! cargo run --example experiment -- --claims results/forest_laser   # check the paper's claims
 //! cargo run --example experiment -- --lambda-rule results/tune_lambda_scan   # the paper's λ rule
+//! cargo run --example experiment -- --report results/forest_laser   # tables and plots again
 //! ```
 //!
 //! Also `--out DIR`, `--seeds N`, `--serial`, `--help` (see
@@ -34,6 +35,9 @@ fn main() -> ExitCode {
     }
     if let Some(dir) = &args.lambda_rule {
         return plato::experiments::lambda_rule::run_lambda_rule_command(dir);
+    }
+    if let Some(dir) = &args.report {
+        return plato::experiments::report::run_report_command(dir);
     }
     let (experiment, what) = match (&args.config, &args.preset) {
         (Some(path), None) => (Experiment::from_file(path), path.display().to_string()),

@@ -36,6 +36,7 @@ options:
                same configuration) into records.jsonl/csv, summary.md and plots
   --config F   (example `experiment` only) run the experiment file F
   --preset P   (example `experiment` only) run preset P
+  --report D   write summary.md and the plots of the run in folder D again (no training)
   --lambda-rule D  apply the paper's rule for lambda to the tuning run in folder D
                (largest lambda before the teacher's task cost rises by 10 %; no training)
   --claims D   check the paper's claims on the finished run in folder D (no training);
@@ -67,6 +68,9 @@ pub struct CliArgs {
     /// `--lambda-rule DIR`: apply the paper's rule for `λ` to the tuning
     /// run in `DIR` instead of training (see [`crate::lambda_rule`]).
     pub lambda_rule: Option<PathBuf>,
+    /// `--report DIR`: write the summary and plots of the run in `DIR`
+    /// again (see [`crate::report::rewrite_report`]).
+    pub report: Option<PathBuf>,
     /// `--first-seed K`: seeds from `K`.
     pub first_seed: Option<u64>,
     /// `--shard K/N`: run one shard.
@@ -111,6 +115,7 @@ impl CliArgs {
                 "--config" => out.config = Some(PathBuf::from(value("--config")?)),
                 "--preset" => out.preset = Some(value("--preset")?),
                 "--claims" => out.claims = Some(PathBuf::from(value("--claims")?)),
+                "--report" => out.report = Some(PathBuf::from(value("--report")?)),
                 "--lambda-rule" => {
                     out.lambda_rule = Some(PathBuf::from(value("--lambda-rule")?));
                 }
@@ -180,10 +185,16 @@ impl CliArgs {
     /// finished run: handle it before applying flags to an experiment) or
     /// if the seeds from `--first-seed` overflow.
     pub fn apply(&self, mut experiment: Experiment) -> Result<Experiment, ExperimentError> {
-        if let Some(dir) = self.claims.as_ref().or(self.lambda_rule.as_ref()) {
+        if let Some(dir) = self
+            .claims
+            .as_ref()
+            .or(self.lambda_rule.as_ref())
+            .or(self.report.as_ref())
+        {
             return Err(ExperimentError::Usage(format!(
-                "--claims / --lambda-rule {}: read a finished run without training; use \
-                 `cargo run --example experiment -- --claims DIR` (or --lambda-rule DIR)",
+                "--claims / --lambda-rule / --report {}: read a finished run without \
+                 training; use `cargo run --example experiment -- --claims DIR` (or \
+                 --lambda-rule DIR, --report DIR)",
                 dir.display()
             )));
         }
@@ -267,6 +278,9 @@ pub fn run_preset_example(name: &str) -> ExitCode {
     }
     if let Some(dir) = &args.lambda_rule {
         return crate::lambda_rule::run_lambda_rule_command(dir);
+    }
+    if let Some(dir) = &args.report {
+        return crate::report::run_report_command(dir);
     }
     if args.config.is_some() || args.preset.is_some() {
         eprintln!("--config and --preset are for the `experiment` example\n{USAGE}");

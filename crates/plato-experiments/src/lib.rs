@@ -135,6 +135,7 @@
 pub mod claims;
 pub mod cli;
 pub mod config;
+pub mod diagnostics_table;
 pub mod error;
 pub mod flight;
 pub mod lambda_rule;

@@ -1,15 +1,20 @@
 //! Everything a finished run writes besides the records: `summary.md`,
-//! `mttf.svg`, `crashes.svg` and a flight picture.
+//! `mttf.svg`, `crashes.svg`, `panels.svg` and a flight picture; and
+//! [`rewrite_report`], which writes them again from a finished folder.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 use plato_algos::IterationRecord;
 
 use crate::config::Experiment;
+use crate::diagnostics_table::diagnostics_markdown;
 use crate::error::ExperimentError;
 use crate::flight::{FlightTrace, write_flight_picture};
 use crate::plots::write_plots;
 use crate::records::write_atomic;
+use crate::records::{JSONL_FILE, read_jsonl};
+use crate::runner::CONFIG_FILE;
 use crate::summary::Summary;
 
 /// File name of the markdown summary.
@@ -48,7 +53,11 @@ pub fn write_report(
     std::fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
     let summary = Summary::new(Some(experiment), records, LEVEL);
     let md = dir.join(SUMMARY_FILE);
-    write_atomic(&md, &summary.to_markdown())?;
+    let mut text = summary.to_markdown();
+    if let Some(d) = diagnostics_markdown(&summary.methods, records) {
+        text.push_str(&d);
+    }
+    write_atomic(&md, &text)?;
     let mut files = vec![md];
     files.extend(write_plots(&summary, dir)?);
     let mut flight = None;
@@ -62,4 +71,42 @@ pub fn write_report(
         files,
         flight,
     })
+}
+
+/// Writes the summary and plots of the finished (or partial) run in `dir`
+/// again from its `records.jsonl` and `experiment.toml`, with this
+/// version's tables and figures (no flight picture, no training; the
+/// configuration hash is not checked, so older runs can be re-reported).
+///
+/// # Errors
+/// A missing or corrupt `records.jsonl` or `experiment.toml` (named), or the
+/// errors of [`write_report`].
+pub fn rewrite_report(dir: &Path) -> Result<Report, ExperimentError> {
+    let jsonl = dir.join(JSONL_FILE);
+    if !jsonl.is_file() {
+        return Err(ExperimentError::io(
+            &jsonl,
+            "not found: give a run's output folder (it holds records.jsonl)",
+        ));
+    }
+    let records = read_jsonl(&jsonl)?.records;
+    let experiment = Experiment::from_file(&dir.join(CONFIG_FILE))?.with_output(dir.to_path_buf());
+    write_report(&experiment, &records, None)
+}
+
+/// The whole `--report DIR` command: [`rewrite_report`] and the list of
+/// files written. Exit code 0 on success, 1 on an error (printed).
+pub fn run_report_command(dir: &Path) -> ExitCode {
+    match rewrite_report(dir) {
+        Ok(report) => {
+            for f in &report.files {
+                println!("wrote {}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -8,6 +8,7 @@ mod kill;
 mod lambda_rule;
 mod presets;
 mod records;
+mod report;
 mod runner;
 mod shard;
 mod stats;
