@@ -90,7 +90,7 @@ pub fn rewrite_report(dir: &Path) -> Result<Report, ExperimentError> {
         ));
     }
     let records = read_jsonl(&jsonl)?.records;
-    let experiment = Experiment::from_file(&dir.join(CONFIG_FILE))?.with_output(dir.to_path_buf());
+    let experiment = Experiment::from_file(dir.join(CONFIG_FILE))?.with_output(dir.to_path_buf());
     write_report(&experiment, &records, None)
 }
 
