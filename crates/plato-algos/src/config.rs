@@ -460,6 +460,16 @@ impl CommandConfig {
     }
 }
 
+/// Validates a world configuration, reporting a failure under `field`.
+fn validate_world(world: &WorldConfig, field: &str) -> Result<(), AlgoError> {
+    let checked = match world {
+        WorldConfig::Forest(c) => c.validate(),
+        WorldConfig::Canyon(c) => c.validate(),
+        WorldConfig::Switching(c) => c.validate(),
+    };
+    checked.map_err(|e| AlgoError::config(field, e, "a valid WorldConfig"))
+}
+
 /// Default Adam-step budget of each refit ([`TrainConfig::step_budget`]):
 /// 4000 minibatch steps (at most 100 epochs). Chosen on tuning seeds
 /// against the former 100 full epochs per iteration: final MTTF and
@@ -632,12 +642,7 @@ impl TrainerConfig {
             |v| v > 0.0 && v <= 1e6,
             "a duration in (0, 1e6] s",
         )?;
-        let world = match &self.world {
-            WorldConfig::Forest(c) => c.validate(),
-            WorldConfig::Canyon(c) => c.validate(),
-            WorldConfig::Switching(c) => c.validate(),
-        };
-        world.map_err(|e| AlgoError::config("TrainerConfig::world", e, "a valid WorldConfig"))?;
+        validate_world(&self.world, "TrainerConfig::world")?;
         match &self.observation {
             ObservationKind::Sensor(s) => {
                 s.build().map_err(|e| {
@@ -666,12 +671,7 @@ impl TrainerConfig {
                 1,
                 self.iterations.saturating_sub(1).max(1),
             )?;
-            let world = match &s.world {
-                WorldConfig::Forest(c) => c.validate(),
-                WorldConfig::Canyon(c) => c.validate(),
-                WorldConfig::Switching(c) => c.validate(),
-            };
-            world.map_err(|e| AlgoError::config("WorldSwitch::world", e, "a valid WorldConfig"))?;
+            validate_world(&s.world, "WorldSwitch::world")?;
             s.cost.validate()?;
         }
         if let Some(c) = &self.commands {

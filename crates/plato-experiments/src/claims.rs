@@ -111,7 +111,7 @@ use serde::Deserialize;
 
 use crate::config::{Arm, Experiment};
 use crate::error::ExperimentError;
-use crate::records::{JSONL_FILE, read_jsonl, write_atomic};
+use crate::records::{JSONL_FILE, read_run_folder, write_atomic};
 use crate::runner::{CONFIG_FILE, RESOLVED_FILE};
 use crate::stats::Interval;
 
@@ -270,14 +270,7 @@ pub fn check_claims(arms: &[Arm], records: &[IterationRecord]) -> Vec<ClaimResul
 /// unreadable, [`ExperimentError::Records`] for a corrupt line, and the
 /// errors of [`load_arms`].
 pub fn check_dir(dir: &Path) -> Result<ClaimsReport, ExperimentError> {
-    let jsonl = dir.join(JSONL_FILE);
-    if !jsonl.is_file() {
-        return Err(ExperimentError::io(
-            &jsonl,
-            "not found: give a run's output folder (it holds records.jsonl)",
-        ));
-    }
-    let read = read_jsonl(&jsonl)?;
+    let read = read_run_folder(dir)?;
     let (name, arms, config_file) = load_arms(dir)?;
     let mut unknown: Vec<String> = read
         .records

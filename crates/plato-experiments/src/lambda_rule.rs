@@ -21,7 +21,7 @@ use plato_algos::{IterationRecord, Method};
 
 use crate::claims::load_arms;
 use crate::error::ExperimentError;
-use crate::records::{JSONL_FILE, read_jsonl};
+use crate::records::read_run_folder;
 use crate::stats::{Interval, mean_interval};
 
 /// Default tolerated relative rise of the teacher's task cost: 10 %.
@@ -192,14 +192,7 @@ pub fn choose_lambda(
 /// A missing or corrupt `records.jsonl` or experiment file (named), or no
 /// PLATO arm.
 pub fn lambda_rule_dir(dir: &Path, tolerance: f64) -> Result<LambdaChoice, ExperimentError> {
-    let jsonl = dir.join(JSONL_FILE);
-    if !jsonl.is_file() {
-        return Err(ExperimentError::io(
-            &jsonl,
-            "not found: give a tuning run's output folder (it holds records.jsonl)",
-        ));
-    }
-    let read = read_jsonl(&jsonl)?;
+    let read = read_run_folder(dir)?;
     let (_, arms, _) = load_arms(dir)?;
     choose_lambda(&arms, &read.records, tolerance)
 }

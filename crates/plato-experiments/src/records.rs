@@ -589,3 +589,21 @@ impl RecordWriter {
             .map_err(|e| ExperimentError::io(&self.files.csv, e))
     }
 }
+
+/// Reads the records of the finished (or partial) run in folder `dir`
+/// (its `records.jsonl`, see [`read_jsonl`]), for the commands that read a
+/// run without training (`--claims`, `--lambda-rule`, `--report`).
+///
+/// # Errors
+/// [`ExperimentError::Io`] naming `records.jsonl` if it is missing or
+/// unreadable; [`ExperimentError::Records`] for a corrupt line.
+pub fn read_run_folder(dir: &Path) -> Result<ReadRecords, ExperimentError> {
+    let jsonl = dir.join(JSONL_FILE);
+    if !jsonl.is_file() {
+        return Err(ExperimentError::io(
+            &jsonl,
+            "not found: give a run's output folder (it holds records.jsonl)",
+        ));
+    }
+    read_jsonl(&jsonl)
+}

@@ -12,8 +12,8 @@ use crate::diagnostics_table::diagnostics_markdown;
 use crate::error::ExperimentError;
 use crate::flight::{FlightTrace, write_flight_picture};
 use crate::plots::write_plots;
+use crate::records::read_run_folder;
 use crate::records::write_atomic;
-use crate::records::{JSONL_FILE, read_jsonl};
 use crate::runner::CONFIG_FILE;
 use crate::summary::Summary;
 
@@ -82,14 +82,7 @@ pub fn write_report(
 /// A missing or corrupt `records.jsonl` or `experiment.toml` (named), or the
 /// errors of [`write_report`].
 pub fn rewrite_report(dir: &Path) -> Result<Report, ExperimentError> {
-    let jsonl = dir.join(JSONL_FILE);
-    if !jsonl.is_file() {
-        return Err(ExperimentError::io(
-            &jsonl,
-            "not found: give a run's output folder (it holds records.jsonl)",
-        ));
-    }
-    let records = read_jsonl(&jsonl)?.records;
+    let records = read_run_folder(dir)?.records;
     let experiment = Experiment::from_file(dir.join(CONFIG_FILE))?.with_output(dir.to_path_buf());
     write_report(&experiment, &records, None)
 }
