@@ -147,6 +147,7 @@ pub mod runner;
 pub mod shard;
 pub mod stats;
 pub mod summary;
+pub mod survival;
 
 pub use claims::{
     ClaimResult, ClaimsReport, Quantity, Verdict, check_claims, check_dir, write_claims,

@@ -56,7 +56,7 @@ const COLOURS: [RGBColor; 10] = [
 ];
 
 /// Colour of the `i`-th method.
-fn colour(i: usize) -> RGBColor {
+pub(crate) fn colour(i: usize) -> RGBColor {
     COLOURS[i % COLOURS.len()]
 }
 

@@ -1,5 +1,6 @@
 //! Everything a finished run writes besides the records: `summary.md`,
-//! `mttf.svg`, `crashes.svg`, `panels.svg` and a flight picture; and
+//! `mttf.svg`, `crashes.svg`, `panels.svg`, `survival.svg` and a flight
+//! picture; and
 //! [`rewrite_report`], which writes them again from a finished folder.
 
 use std::path::{Path, PathBuf};
@@ -16,6 +17,7 @@ use crate::records::read_run_folder;
 use crate::records::write_atomic;
 use crate::runner::CONFIG_FILE;
 use crate::summary::Summary;
+use crate::survival::{SURVIVAL_SVG, survival_svg};
 
 /// File name of the markdown summary.
 pub const SUMMARY_FILE: &str = "summary.md";
@@ -60,6 +62,9 @@ pub fn write_report(
     write_atomic(&md, &text)?;
     let mut files = vec![md];
     files.extend(write_plots(&summary, dir)?);
+    let survival = dir.join(SURVIVAL_SVG);
+    write_atomic(&survival, &survival_svg(&summary, records)?)?;
+    files.push(survival);
     let mut flight = None;
     if let Some((label, seed)) = picture {
         let path = dir.join(FLIGHT_SVG);

@@ -159,3 +159,24 @@ fn panels_group_methods_with_plato_in_each() {
     let only = Summary::new(None, &rs[..12], 0.95);
     assert_eq!(panel_groups(&only).len(), 1);
 }
+
+/// Survival of the final policies: the share of pooled last-iteration
+/// flights that lasted longer than t.
+#[test]
+fn survival_pools_the_last_iteration_flights() {
+    use plato_experiments::survival::{final_flight_times, survival_at, survival_svg};
+    let mut rs = records();
+    // The record helper gives two flights of `mttf` s each.
+    let plato = final_flight_times(&rs, "plato");
+    assert_eq!(plato, vec![10.0; 6]);
+    let dagger = final_flight_times(&rs, "dagger");
+    assert_eq!(dagger.len(), 6);
+    assert_eq!(survival_at(&dagger, 0.0), 1.0);
+    assert!((survival_at(&dagger, 2.5) - 4.0 / 6.0).abs() < 1e-12);
+    assert_eq!(survival_at(&dagger, 7.0), 0.0);
+    assert_eq!(survival_at(&[], 1.0), 0.0);
+    rs.push(record("dagger(one_zero)", 0, 0, 5.0, 0));
+    let s = Summary::new(None, &rs, 0.95);
+    let svg = survival_svg(&s, &rs).expect("survival plot");
+    assert!(svg.starts_with("<svg") && svg.contains("share still flying"));
+}
