@@ -40,7 +40,7 @@ pub fn final_flight_times(records: &[IterationRecord], method: &str) -> Vec<f64>
 }
 
 /// The survival figure: one panel per method group of
-/// [`panel_groups`](crate::plots::panel_groups), the share of flights still
+/// [`panel_groups`], the share of flights still
 /// flying against time (s).
 ///
 /// # Errors
