@@ -9,9 +9,9 @@ use plato_experiments::claims::{
 };
 use plato_experiments::records::{self, JSONL_FILE};
 use plato_experiments::runner::{CONFIG_FILE, RESOLVED_FILE};
-use plato_experiments::{Arm, CliArgs, Experiment, ExperimentError, RunOptions, run};
+use plato_experiments::{Arm, CliArgs, Experiment, ExperimentError, run};
 
-use crate::common::{TWO_METHODS, scratch, tiny_toml};
+use crate::common::{TWO_METHODS, quiet, scratch, tiny_toml};
 
 /// Evaluation cap of the hand-made experiments (s).
 const CAP: f64 = 60.0;
@@ -548,12 +548,7 @@ fn a_tiny_run_is_checked_end_to_end() {
     let experiment = Experiment::from_toml_str(&tiny_toml(TWO_METHODS), "tiny")
         .expect("valid")
         .with_output(&dir);
-    let options = RunOptions {
-        progress: false,
-        save_policies: false,
-        ..RunOptions::default()
-    };
-    run(&experiment, &options).expect("tiny run");
+    run(&experiment, &quiet(false)).expect("tiny run");
     let report = write_claims(&dir).expect("checked");
     assert_eq!(report.records, 2 * 2 * 2);
     assert!(report.config_file.ends_with(CONFIG_FILE));

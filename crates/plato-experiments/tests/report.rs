@@ -2,9 +2,9 @@
 
 use plato_experiments::records::{JSONL_FILE, read_jsonl};
 use plato_experiments::report::{SUMMARY_FILE, rewrite_report, write_report};
-use plato_experiments::{Experiment, RunOptions, run};
+use plato_experiments::{Experiment, run};
 
-use crate::common::{TWO_METHODS, scratch, tiny_toml};
+use crate::common::{TWO_METHODS, quiet, scratch, tiny_toml};
 
 #[test]
 fn a_finished_folder_is_reported_again_identically() {
@@ -12,12 +12,7 @@ fn a_finished_folder_is_reported_again_identically() {
     let experiment = Experiment::from_toml_str(&tiny_toml(TWO_METHODS), "tiny")
         .expect("valid")
         .with_output(&dir);
-    let options = RunOptions {
-        progress: false,
-        save_policies: false,
-        ..RunOptions::default()
-    };
-    run(&experiment, &options).expect("tiny run");
+    run(&experiment, &quiet(false)).expect("tiny run");
     let records = read_jsonl(&dir.join(JSONL_FILE)).unwrap().records;
     write_report(&experiment, &records, None).expect("report");
     let first = std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap();
@@ -52,12 +47,7 @@ fn diagnostics_get_their_own_table() {
     let experiment = Experiment::from_toml_str(&toml, "tiny")
         .expect("valid")
         .with_output(&dir);
-    let options = RunOptions {
-        progress: false,
-        save_policies: false,
-        ..RunOptions::default()
-    };
-    run(&experiment, &options).expect("tiny run");
+    run(&experiment, &quiet(false)).expect("tiny run");
     let report = rewrite_report(&dir).expect("reported");
     let text = std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap();
     assert!(text.contains("## Learning diagnostics"), "{text}");
