@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::TrainerConfig;
 use crate::cost::TaskCost;
 use crate::error::{AlgoError, check_usize};
-use crate::evaluation::fly_evaluation_flight;
+use crate::evaluation::fly_numbered_flight;
 use crate::flight::Control;
 use crate::teacher::{Gauss, precision_of};
 
@@ -342,7 +342,7 @@ impl DiagnosticsState {
         let hover = quad.hover_control();
         for k in 0..self.config.own_flights {
             let (time_s, _) =
-                fly_evaluation_flight(policy, trainer, seed, iteration, k, &mut |s| {
+                fly_numbered_flight(policy, trainer, seed, iteration, k, &mut |_| {}, &mut |s| {
                     if !self.samples_step(s.step) {
                         return;
                     }

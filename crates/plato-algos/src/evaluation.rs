@@ -187,29 +187,10 @@ pub(crate) struct PolicyStep<'a> {
 }
 
 /// Flies evaluation flight `flight` of `iteration` (the worlds and starts of
-/// [`evaluate_policy`]) and calls `on_step` at every step. Returns (flight
-/// time in s, distance along +x in m).
-pub(crate) fn fly_evaluation_flight<P: Policy<4> + ?Sized>(
-    policy: &P,
-    config: &TrainerConfig,
-    seed: u64,
-    iteration: usize,
-    flight: usize,
-    on_step: &mut dyn FnMut(&PolicyStep<'_>),
-) -> Result<(f64, f64), AlgoError> {
-    fly_numbered_flight(
-        policy,
-        config,
-        seed,
-        iteration,
-        flight,
-        &mut |_| {},
-        on_step,
-    )
-}
-
-/// Evaluation flight `flight` of `iteration` with both callbacks.
-fn fly_numbered_flight<P: Policy<4> + ?Sized>(
+/// [`evaluate_policy`]), calling `on_state` with the state before every step
+/// and the final state, and `on_step` at every step. Returns (flight time in
+/// s, distance along +x in m).
+pub(crate) fn fly_numbered_flight<P: Policy<4> + ?Sized>(
     policy: &P,
     config: &TrainerConfig,
     seed: u64,

@@ -1,23 +1,11 @@
 //! Learning diagnostics: measured when enabled, and no other effect.
 
-use plato_algos::{
-    AlgoError, DiagnosticsConfig, EvalConfig, IterationRecord, Method, Trainer, TrainerConfig,
-};
+use plato_algos::{AlgoError, DiagnosticsConfig, IterationRecord, Method, Trainer, TrainerConfig};
 
 /// 3 iterations of 2 s, diagnostics every 10 steps, one own flight of 1 s.
 fn tiny(diagnostics: DiagnosticsConfig) -> TrainerConfig {
-    let mut c = TrainerConfig {
-        iterations: 3,
-        flight_time_s: 2.0,
-        evaluation: EvalConfig {
-            flights: 1,
-            max_flight_time_s: 1.0,
-            ..EvalConfig::default()
-        },
-        diagnostics,
-        ..TrainerConfig::quick()
-    };
-    c.training.epochs = 5;
+    let mut c = crate::common::tiny();
+    c.diagnostics = diagnostics;
     // Labels from the teacher's plan, so the shadow-expert comparison runs.
     c.teacher.label_from_teacher_plan = true;
     c

@@ -2,10 +2,12 @@
 
 use nalgebra::SVector;
 use plato_algos::{
-    ActionSource, AdaptiveSolve, BetaSchedule, EvalConfig, IterationRecord, Method, StepInfo,
-    StepObserver, Trainer, TrainerConfig,
+    ActionSource, AdaptiveSolve, BetaSchedule, IterationRecord, Method, StepInfo, StepObserver,
+    Trainer, TrainerConfig,
 };
 use plato_policy::Policy;
+
+use crate::common::tiny;
 
 /// What the observer saw at one step.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,22 +44,6 @@ impl StepObserver for Recorder {
             crashed: i.crashed,
         });
     }
-}
-
-/// A tiny run: 3 iterations of 2 s, a short fit, one 1 s evaluation flight.
-fn tiny() -> TrainerConfig {
-    let mut c = TrainerConfig {
-        iterations: 3,
-        flight_time_s: 2.0,
-        evaluation: EvalConfig {
-            flights: 1,
-            max_flight_time_s: 1.0,
-            ..EvalConfig::default()
-        },
-        ..TrainerConfig::quick()
-    };
-    c.training.epochs = 5;
-    c
 }
 
 fn run(config: TrainerConfig, method: Method, seed: u64) -> (Vec<IterationRecord>, Vec<Seen>) {

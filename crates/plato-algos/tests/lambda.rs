@@ -1,8 +1,6 @@
 //! Online adaptation of PLATO's KL weight.
 
-use plato_algos::{
-    AlgoError, EvalConfig, LambdaAdaptation, Method, RiseSignal, Trainer, TrainerConfig,
-};
+use plato_algos::{AlgoError, LambdaAdaptation, Method, RiseSignal, Trainer, TrainerConfig};
 
 #[test]
 fn off_by_default_and_then_lambda_is_fixed() {
@@ -70,19 +68,12 @@ fn invalid_settings_are_refused_by_name() {
     }
 }
 
+/// [`tiny`](crate::common::tiny) with 3 s iterations.
 fn short() -> TrainerConfig {
-    let mut config = TrainerConfig {
-        iterations: 3,
+    TrainerConfig {
         flight_time_s: 3.0,
-        evaluation: EvalConfig {
-            flights: 1,
-            max_flight_time_s: 1.0,
-            ..EvalConfig::default()
-        },
-        ..TrainerConfig::quick()
-    };
-    config.training.epochs = 5;
-    config
+        ..crate::common::tiny()
+    }
 }
 
 /// 3 iterations of 3 s with the per-step plan signal: λ is reported, fixed

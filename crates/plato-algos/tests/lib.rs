@@ -1,5 +1,6 @@
 //! Integration tests of plato-algos (one test binary; modules per topic).
 
+mod common;
 mod config;
 mod cost;
 mod diagnostics;
