@@ -25,6 +25,12 @@ pub struct SummaryRow {
     pub mttf_s: Interval,
     /// Training crashes over seeds (count per iteration).
     pub crashes: Interval,
+    /// Exits from the flight envelope during training over seeds (count per
+    /// iteration; counted apart from crashes).
+    pub envelope_exits: Interval,
+    /// PLATO's mean KL weight `λ` over seeds (`mean_lambda`; 0 where the
+    /// method has no adaptive teacher or none was solved).
+    pub mean_lambda: f64,
     /// Mean fraction of evaluation flights that reached the cap.
     pub completed_fraction: f64,
     /// Mean distance flown along the track per evaluation flight (m),
@@ -148,6 +154,10 @@ impl Summary {
                 rs.sort_by_key(|r| r.seed);
                 let mttf: Vec<f64> = rs.iter().map(|r| r.mttf_s).collect();
                 let crashes: Vec<f64> = rs.iter().map(|r| r.training_crashes as f64).collect();
+                let exits: Vec<f64> = rs
+                    .iter()
+                    .map(|r| r.training_envelope_exits as f64)
+                    .collect();
                 let completed = rs
                     .iter()
                     .map(|r| {
@@ -161,6 +171,9 @@ impl Summary {
                     iteration: *it,
                     mttf_s: mean_interval(&mttf, level),
                     crashes: mean_interval(&crashes, level),
+                    envelope_exits: mean_interval(&exits, level),
+                    mean_lambda: rs.iter().map(|r| r.mean_lambda).sum::<f64>()
+                        / rs.len().max(1) as f64,
                     completed_fraction: completed,
                     mean_distance_m: rs
                         .iter()
@@ -227,6 +240,8 @@ impl Summary {
             "seeds",
             "MTTF (s)",
             "crashes / iteration",
+            "envelope exits",
+            "λ",
             "capped flights",
             "distance (m)",
         ];
@@ -239,6 +254,12 @@ impl Summary {
                     r.mttf_s.n.to_string(),
                     fmt_interval(&r.mttf_s, 1),
                     fmt_interval(&r.crashes, 2),
+                    format!("{:.2}", r.envelope_exits.mean),
+                    if r.mean_lambda > 0.0 {
+                        format!("{:.1}", r.mean_lambda)
+                    } else {
+                        "–".to_string()
+                    },
                     format!("{:.0} %", r.completed_fraction * 100.0),
                     format!("{:.0}", r.mean_distance_m),
                 ]

@@ -180,3 +180,26 @@ fn survival_pools_the_last_iteration_flights() {
     let svg = survival_svg(&s, &rs).expect("survival plot");
     assert!(svg.starts_with("<svg") && svg.contains("share still flying"));
 }
+
+/// Envelope exits and PLATO's mean λ get their own columns.
+#[test]
+fn envelope_exits_and_lambda_are_summarised() {
+    let mut rs = records();
+    for (k, r) in rs.iter_mut().enumerate() {
+        r.training_envelope_exits = k % 2;
+        if r.method == "plato" {
+            r.mean_lambda = 10.0 + r.seed as f64;
+        }
+    }
+    let s = Summary::new(None, &rs, 0.95);
+    let plato0 = s.rows_of("plato").next().unwrap();
+    // Seeds 0, 1, 2 at iteration 0 are records 0, 1, 2: exits 0, 1, 0.
+    assert!((plato0.envelope_exits.mean - 1.0 / 3.0).abs() < 1e-12);
+    assert!((plato0.mean_lambda - 11.0).abs() < 1e-12);
+    assert_eq!(s.rows_of("dagger").next().unwrap().mean_lambda, 0.0);
+    let md = s.to_markdown();
+    assert!(
+        md.contains("envelope exits") && md.contains("| 11.0 |"),
+        "{md}"
+    );
+}
