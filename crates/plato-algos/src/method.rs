@@ -169,12 +169,6 @@ impl Method {
         }
     }
 
-    /// Whether the method is PLATO (reset-free or episodic): executes the
-    /// adaptive teacher `π_λ` and labels with `π*`.
-    pub fn is_plato(&self) -> bool {
-        matches!(self, Method::Plato { .. } | Method::PlatoEpisodic { .. })
-    }
-
     /// Which controller labels the dataset.
     pub fn label_source(&self) -> ActionSource {
         match self {
