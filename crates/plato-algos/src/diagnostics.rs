@@ -29,18 +29,15 @@
 //!   own local optimum; this one shows when the teacher's plan led the label
 //!   into another one (e.g. the other side of a tree, the learner's choice).
 
-use nalgebra::Vector3;
-use plato_dynamics::quadrotor::{self, State};
-use plato_dynamics::{Dynamics, Quadrotor};
-use plato_ilqg::{Ilqg, IlqgConfig, Mpc, MpcConfig};
-use plato_policy::GaussianMlp;
+use nalgebra::SVector;
+use plato_dynamics::Dynamics;
+use plato_ilqg::{Cost, Ilqg, IlqgConfig, Mpc, MpcConfig};
+use plato_policy::Policy;
 use serde::{Deserialize, Serialize};
 
-use crate::config::TrainerConfig;
-use crate::cost::TaskCost;
 use crate::error::{AlgoError, check_usize};
-use crate::evaluation::fly_numbered_flight;
-use crate::flight::Control;
+use crate::policy_flight::fly_policy;
+use crate::task::Task;
 use crate::teacher::{Gauss, precision_of};
 
 /// What to measure (see the [module docs](self)).
@@ -195,15 +192,15 @@ impl DiagnosticsTally {
 
 /// The reference solver and running sums of a trainer with diagnostics.
 #[derive(Debug)]
-pub(crate) struct DiagnosticsState {
+pub(crate) struct DiagnosticsState<const NX: usize, const NDX: usize, const NU: usize> {
     config: DiagnosticsConfig,
-    solver: Ilqg<13, 12, 4>,
-    shadow: Mpc<13, 12, 4>,
-    plan: Vec<Control>,
+    solver: Ilqg<NX, NDX, NU>,
+    shadow: Mpc<NX, NDX, NU>,
+    plan: Vec<SVector<f64, NU>>,
     pub(crate) tally: DiagnosticsTally,
 }
 
-impl DiagnosticsState {
+impl<const NX: usize, const NDX: usize, const NU: usize> DiagnosticsState<NX, NDX, NU> {
     /// A state for `config` (enabled) with the teacher's horizon and solver
     /// settings, `reference_iterations` iterations per solve.
     pub(crate) fn new(
@@ -233,15 +230,18 @@ impl DiagnosticsState {
     /// Steps the shadow expert MPC at `x` and, at measured steps, compares
     /// `label_mean` (solved from the teacher's plan) with its mean, and
     /// measures how much of the teacher's pull (`teacher_mean`) it keeps.
-    pub(crate) fn shadow_expert(
+    pub(crate) fn shadow_expert<D, C>(
         &mut self,
-        quad: &Quadrotor,
-        cost: &TaskCost<'_>,
-        x: &State,
+        quad: &D,
+        cost: &C,
+        x: &SVector<f64, NX>,
         step: usize,
-        label: &Gauss,
-        teacher_mean: &Control,
-    ) {
+        label: &Gauss<NU>,
+        teacher_mean: &SVector<f64, NU>,
+    ) where
+        D: Dynamics<NX, NDX, NU>,
+        C: Cost<NX, NDX, NU>,
+    {
         let shadow = self.shadow.step(quad, cost, &(), 0.0, x);
         let (expert, label_mean) = (shadow.mean, &label.mean);
         if !(self.samples_step(step) && expert.iter().all(|v| v.is_finite())) {
@@ -279,13 +279,17 @@ impl DiagnosticsState {
     /// The converged KL-free first control at `x` from `warm` (or cold from
     /// the nominal control), clamped into the box, and whether the solve
     /// converged.
-    fn reference(
+    fn reference<D, C>(
         &mut self,
-        quad: &Quadrotor,
-        cost: &TaskCost<'_>,
-        x: &State,
+        quad: &D,
+        cost: &C,
+        x: &SVector<f64, NX>,
         warm: bool,
-    ) -> Option<(Control, bool)> {
+    ) -> Option<(SVector<f64, NU>, bool)>
+    where
+        D: Dynamics<NX, NDX, NU>,
+        C: Cost<NX, NDX, NU>,
+    {
         let initial = warm.then_some(&self.plan[..]);
         let sol = self.solver.solve(quad, cost, &(), 0.0, x, initial).ok()?;
         let u = sol.controls[0];
@@ -297,16 +301,19 @@ impl DiagnosticsState {
     /// Measures one training step: the label (warm-started reference from
     /// `label_plan`), the executed controller and, if fitted, the learner.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn sample_training_step(
+    pub(crate) fn sample_training_step<D, C>(
         &mut self,
-        quad: &Quadrotor,
-        cost: &TaskCost<'_>,
-        x: &State,
-        label_plan: &[Control],
-        label_mean: Option<&Control>,
-        executed_mean: &Control,
-        learner_mean: Option<&Control>,
-    ) {
+        quad: &D,
+        cost: &C,
+        x: &SVector<f64, NX>,
+        label_plan: &[SVector<f64, NU>],
+        label_mean: Option<&SVector<f64, NU>>,
+        executed_mean: &SVector<f64, NU>,
+        learner_mean: Option<&SVector<f64, NU>>,
+    ) where
+        D: Dynamics<NX, NDX, NU>,
+        C: Cost<NX, NDX, NU>,
+    {
         if let Some(label) = label_mean {
             self.plan.clear();
             self.plan.extend_from_slice(label_plan);
@@ -327,38 +334,46 @@ impl DiagnosticsState {
     }
 
     /// Flies the learner alone ([`DiagnosticsConfig::own_flights`] flights
-    /// of evaluation `iteration`) and measures its gap on its own states.
+    /// of the task's evaluation flights after `iteration`, mean actions,
+    /// no control noise) and measures its gap on its own states.
     ///
     /// # Errors
-    /// As [`evaluate_policy`](crate::evaluate_policy).
-    pub(crate) fn sample_own_flights(
+    /// The task's errors.
+    pub(crate) fn sample_own_flights<T, P>(
         &mut self,
-        policy: &GaussianMlp<4>,
-        trainer: &TrainerConfig,
-        seed: u64,
+        policy: &P,
+        task: &T,
         iteration: usize,
-        quad: &Quadrotor,
-    ) -> Result<(), AlgoError> {
-        let hover = quad.hover_control();
+        cap_steps: usize,
+        control_noise: f64,
+    ) -> Result<(), AlgoError>
+    where
+        T: Task<NX, NDX, NU>,
+        P: Policy<NU> + ?Sized,
+    {
         for k in 0..self.config.own_flights {
-            let (time_s, _) =
-                fly_numbered_flight(policy, trainer, seed, iteration, k, &mut |_| {}, &mut |s| {
+            let (mut flight, noise_seed) = task.evaluation_flight(iteration, k)?;
+            let outcome = fly_policy(
+                &mut flight,
+                policy,
+                noise_seed,
+                cap_steps,
+                control_noise,
+                &mut |_| {},
+                &mut |s| {
                     if !self.samples_step(s.step) {
                         return;
                     }
-                    let p = quadrotor::position(s.state);
-                    let target = match s.command {
-                        Some(c) => Vector3::new(c.x, c.y, 0.0),
-                        None => trainer.cost.target_velocity(s.scene, &p),
-                    };
-                    let cost = TaskCost::from_valid(s.scene, trainer.cost, hover, target);
-                    if let Some((r, _)) = self.reference(quad, &cost, s.state, false) {
+                    let cost = s.task.cost(s.state);
+                    if let Some((r, _)) = self.reference(s.task.dynamics(), &cost, s.state, false)
+                    {
                         self.tally.learner_own_samples += 1;
                         self.tally.learner_own_gap += (s.action_mean - r).norm();
                     }
-                })?;
+                },
+            )?;
             self.tally.own_flights += 1;
-            self.tally.own_flight_time_s += time_s;
+            self.tally.own_flight_time_s += outcome.time_s;
         }
         Ok(())
     }

@@ -7,10 +7,10 @@ use plato_dynamics::quadrotor::{self, State};
 use plato_world::{Scene, WorldConfig};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 use crate::config::{CommandConfig, TrainerConfig};
 use crate::error::AlgoError;
+use crate::task::Failure;
 
 /// Motor speeds, rad/s.
 pub(crate) type Control = SVector<f64, 4>;
@@ -27,17 +27,6 @@ pub(crate) fn build_world(world: &WorldConfig, seed: u64) -> Result<SendScene, A
     }
     w.build()
         .map_err(|e| AlgoError::config("TrainerConfig::world", e, "a valid WorldConfig"))
-}
-
-/// How a flight failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Failure {
-    /// A crash: the collision sphere touches an obstacle or the ground, or
-    /// the state is no longer finite.
-    Crash,
-    /// The vehicle left the flight envelope (above the ceiling or too far
-    /// from the track's centre line) without hitting anything.
-    LeftEnvelope,
 }
 
 /// How the vehicle at `x` has failed, if it has: a non-finite state or a
@@ -87,11 +76,6 @@ pub(crate) fn safe_state_near(
         height_m: h,
         clearance_m: clearance,
     })
-}
-
-/// Draws `N(0, I)` into a 4-vector.
-pub(crate) fn normal4(rng: &mut ChaCha8Rng) -> Control {
-    Control::from_fn(|_, _| StandardNormal.sample(rng))
 }
 
 /// User velocity command state.

@@ -2,7 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{AlgoError, check_f64, check_usize};
+use crate::error::AlgoError;
+use crate::methods::{self, Actor, Teacher, TrainingMethod};
 use crate::schedule::BetaSchedule;
 
 /// Largest accepted KL weight `λ` (beyond it the teacher is numerically the
@@ -105,35 +106,32 @@ pub enum ActionSource {
 }
 
 impl Method {
-    /// A stable identifier including the parameters, e.g. `"plato(lambda=1)"`,
-    /// `"dagger(one_zero)"`, `"coaching(linear_half,lambda=1)"`,
-    /// `"mpc_gps(lambda=1,conditions=4)"`, `"supervised"`.
-    pub fn name(&self) -> String {
-        match self {
-            Method::Supervised => "supervised".into(),
-            Method::Dagger { schedule } => format!("dagger({})", schedule.name()),
+    /// Calls `f` with the method's unit (its row of Table I, [`crate::methods`]).
+    pub fn with_unit<R>(&self, f: impl FnOnce(&dyn TrainingMethod) -> R) -> R {
+        match *self {
+            Method::Supervised => f(&methods::Supervised),
+            Method::Dagger { schedule } => f(&methods::Dagger { schedule }),
             Method::DaggerCoaching { schedule, lambda } => {
-                format!("coaching({},lambda={lambda})", schedule.name())
+                f(&methods::Coaching { schedule, lambda })
             }
-            Method::Plato { lambda } => format!("plato(lambda={lambda})"),
-            Method::MpcGps { lambda, conditions } => {
-                format!("mpc_gps(lambda={lambda},conditions={conditions})")
-            }
+            Method::Plato { lambda } => f(&methods::Plato { lambda }),
+            Method::MpcGps { lambda, conditions } => f(&methods::MpcGps { lambda, conditions }),
             Method::PlatoEpisodic { lambda, conditions } => {
-                format!("plato_episodic(lambda={lambda},conditions={conditions})")
+                f(&methods::PlatoEpisodic { lambda, conditions })
             }
         }
     }
 
+    /// A stable identifier including the parameters, e.g. `"plato(lambda=1)"`,
+    /// `"dagger(one_zero)"`, `"coaching(linear_half,lambda=1)"`,
+    /// `"mpc_gps(lambda=1,conditions=4)"`, `"supervised"`.
+    pub fn name(&self) -> String {
+        self.with_unit(|m| m.name())
+    }
+
     /// The KL weight `λ` of the adaptive teacher (0 for methods without one).
     pub fn lambda(&self) -> f64 {
-        match *self {
-            Method::Supervised | Method::Dagger { .. } => 0.0,
-            Method::DaggerCoaching { lambda, .. }
-            | Method::Plato { lambda }
-            | Method::MpcGps { lambda, .. }
-            | Method::PlatoEpisodic { lambda, .. } => lambda,
-        }
+        self.with_unit(|m| m.lambda())
     }
 
     /// Mixing weight `β_i` of iteration `iteration` of `iterations`: the
@@ -143,14 +141,7 @@ impl Method {
     /// 0 for [`Plato`](Method::Plato) with `λ > 0` and
     /// [`MpcGps`](Method::MpcGps), which execute `π_λ` instead.
     pub fn beta(&self, iteration: usize, iterations: usize) -> f64 {
-        match *self {
-            Method::Supervised => 1.0,
-            Method::Dagger { schedule } | Method::DaggerCoaching { schedule, .. } => {
-                schedule.beta(iteration, iterations)
-            }
-            Method::Plato { lambda: 0.0 } | Method::PlatoEpisodic { lambda: 0.0, .. } => 1.0,
-            Method::Plato { .. } | Method::MpcGps { .. } | Method::PlatoEpisodic { .. } => 0.0,
-        }
+        self.with_unit(|m| m.beta(iteration, iterations))
     }
 
     /// Whether training is episodic with deterministic resets (MPC-GPS and
@@ -161,23 +152,12 @@ impl Method {
 
     /// The fixed start conditions of an episodic method.
     pub fn conditions(&self) -> Option<usize> {
-        match *self {
-            Method::MpcGps { conditions, .. } | Method::PlatoEpisodic { conditions, .. } => {
-                Some(conditions)
-            }
-            _ => None,
-        }
+        self.with_unit(|m| m.conditions())
     }
 
     /// Which controller labels the dataset.
     pub fn label_source(&self) -> ActionSource {
-        match self {
-            Method::Supervised
-            | Method::Dagger { .. }
-            | Method::Plato { .. }
-            | Method::PlatoEpisodic { .. } => ActionSource::Expert,
-            Method::DaggerCoaching { .. } | Method::MpcGps { .. } => ActionSource::Adaptive,
-        }
+        self.with_unit(|m| m.label())
     }
 
     /// Checks the parameters.
@@ -185,31 +165,38 @@ impl Method {
     /// # Errors
     /// [`AlgoError::InvalidConfig`] naming the field (`"Method::Plato::lambda"`, …).
     pub fn validate(&self) -> Result<(), AlgoError> {
-        let lam = |field: &str, l: f64| {
-            check_f64(
-                field,
-                l,
-                |v| (0.0..=MAX_LAMBDA).contains(&v),
-                "a value in [0, 1e9]",
-            )
-        };
-        match *self {
-            Method::Supervised => Ok(()),
-            Method::Dagger { schedule } => schedule.validate("Method::Dagger::schedule"),
-            Method::DaggerCoaching { schedule, lambda } => {
-                schedule.validate("Method::DaggerCoaching::schedule")?;
-                lam("Method::DaggerCoaching::lambda", lambda)
-            }
-            Method::Plato { lambda } => lam("Method::Plato::lambda", lambda),
-            Method::MpcGps { lambda, conditions } => {
-                lam("Method::MpcGps::lambda", lambda)?;
-                check_usize("Method::MpcGps::conditions", conditions, 1, 64)
-            }
-            Method::PlatoEpisodic { lambda, conditions } => {
-                lam("Method::PlatoEpisodic::lambda", lambda)?;
-                check_usize("Method::PlatoEpisodic::conditions", conditions, 1, 64)
-            }
-        }
+        self.with_unit(|m| m.validate())
+    }
+}
+
+/// The configuration enum is a method too: it delegates to its unit.
+impl TrainingMethod for Method {
+    fn name(&self) -> String {
+        Method::name(self)
+    }
+    fn teacher(&self) -> Teacher {
+        self.with_unit(|m| m.teacher())
+    }
+    fn lambda(&self) -> f64 {
+        Method::lambda(self)
+    }
+    fn actor(&self) -> Actor {
+        self.with_unit(|m| m.actor())
+    }
+    fn beta(&self, iteration: usize, iterations: usize) -> f64 {
+        Method::beta(self, iteration, iterations)
+    }
+    fn label(&self) -> ActionSource {
+        self.label_source()
+    }
+    fn conditions(&self) -> Option<usize> {
+        Method::conditions(self)
+    }
+    fn adapts_lambda(&self) -> bool {
+        self.with_unit(|m| m.adapts_lambda())
+    }
+    fn validate(&self) -> Result<(), AlgoError> {
+        Method::validate(self)
     }
 }
 

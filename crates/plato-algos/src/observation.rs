@@ -18,7 +18,7 @@ pub const FULL_STATE_DIM: usize = 12;
 
 /// Builds observation vectors for one [`ObservationKind`].
 #[derive(Debug, Clone)]
-pub struct Observer {
+pub struct QuadrotorObservation {
     kind: Kind,
     command_dim: usize,
     noise: ProprioceptiveNoise,
@@ -40,7 +40,7 @@ fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
     }
 }
 
-impl Observer {
+impl QuadrotorObservation {
     /// An observer for `kind` with `command_dim` command values appended and
     /// the given proprioceptive noise (the sensor's own noise is part of its
     /// configuration).
@@ -88,7 +88,7 @@ impl Observer {
 
     /// Number of leading values that are a known function of the state
     /// (orientation, velocities; and for the full state also height and
-    /// lateral offset) — the part [`Observer::state_jacobian`] differentiates.
+    /// lateral offset) — the part [`QuadrotorObservation::state_jacobian`] differentiates.
     pub fn proprioceptive_dim(&self) -> usize {
         match &self.kind {
             Kind::Sensor(_) => PROPRIOCEPTIVE_DIM,

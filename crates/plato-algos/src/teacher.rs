@@ -1,30 +1,21 @@
-//! The controllers of a training step as Gaussians over motor speeds:
+//! The controllers of a training step as Gaussians over controls:
 //! sampling, precisions, the adaptive teacher `π_λ` (a KL-prior MPC solve or
 //! its closed form at the first knot) and the acceptance test of PLATO's
-//! label solve.
+//! label solve. Generic over the robot's sizes.
 
-use nalgebra::{Cholesky, SMatrix};
-use plato_dynamics::quadrotor::State;
-use plato_dynamics::{Dynamics, Quadrotor};
-use plato_ilqg::{ActionPrior, Mpc, MpcStep, Solution, box_qp};
+use nalgebra::{Cholesky, SMatrix, SVector};
+use plato_dynamics::Dynamics;
+use plato_ilqg::{ActionPrior, Cost, Mpc, MpcStep, Solution, box_qp};
 
-use crate::cost::TaskCost;
-use crate::flight::Control;
-
-/// A 4 × 4 covariance or precision.
-pub(crate) type Mat4 = SMatrix<f64, 4, 4>;
-/// The quadrotor MPC.
-pub(crate) type QuadMpc = Mpc<13, 12, 4>;
-
-/// A Gaussian over motor speeds.
+/// A Gaussian over the `NU` controls.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Gauss {
-    pub(crate) mean: Control,
-    pub(crate) covariance: Mat4,
+pub(crate) struct Gauss<const NU: usize> {
+    pub(crate) mean: SVector<f64, NU>,
+    pub(crate) covariance: SMatrix<f64, NU, NU>,
 }
 
-impl From<&MpcStep<12, 4>> for Gauss {
-    fn from(s: &MpcStep<12, 4>) -> Self {
+impl<const NDX: usize, const NU: usize> From<&MpcStep<NDX, NU>> for Gauss<NU> {
+    fn from(s: &MpcStep<NDX, NU>) -> Self {
         Gauss {
             mean: s.mean,
             covariance: s.covariance,
@@ -32,8 +23,14 @@ impl From<&MpcStep<12, 4>> for Gauss {
     }
 }
 
+/// Draws `N(0, I)` into an `NU`-vector.
+pub(crate) fn standard_normal<const NU: usize>(rng: &mut crate::TaskRng) -> SVector<f64, NU> {
+    use rand_distr::{Distribution, StandardNormal};
+    SVector::<f64, NU>::from_fn(|_, _| StandardNormal.sample(rng))
+}
+
 /// `mean + L z` with `L Lᵀ = covariance` (the mean if not SPD).
-pub(crate) fn sample(g: &Gauss, z: &Control) -> Control {
+pub(crate) fn sample<const NU: usize>(g: &Gauss<NU>, z: &SVector<f64, NU>) -> SVector<f64, NU> {
     match Cholesky::new(g.covariance) {
         Some(c) => {
             let s = g.mean + c.l() * z;
@@ -49,7 +46,9 @@ pub(crate) fn sample(g: &Gauss, z: &Control) -> Control {
 
 /// Precision of a label (`covariance⁻¹`), if the covariance is SPD and
 /// the result finite.
-pub(crate) fn precision_of(covariance: &Mat4) -> Option<Mat4> {
+pub(crate) fn precision_of<const NU: usize>(
+    covariance: &SMatrix<f64, NU, NU>,
+) -> Option<SMatrix<f64, NU, NU>> {
     let sym = (covariance + covariance.transpose()) * 0.5;
     let inv = Cholesky::new(sym)?.inverse();
     let inv = (inv + inv.transpose()) * 0.5;
@@ -62,7 +61,9 @@ pub(crate) fn precision_of(covariance: &Mat4) -> Option<Mat4> {
 /// lowered the objective. A solve whose line search accepted nothing still
 /// holds the teacher's KL-biased plan, which would label the data with the
 /// learner's own pull.
-pub(crate) fn label_accepted(sol: &Solution<13, 12, 4>) -> bool {
+pub(crate) fn label_accepted<const NX: usize, const NDX: usize, const NU: usize>(
+    sol: &Solution<NX, NDX, NU>,
+) -> bool {
     let finite = sol.controls[0].iter().all(|v| v.is_finite())
         && sol.covariances[0].iter().all(|v| v.is_finite());
     let st = &sol.stats;
@@ -73,36 +74,43 @@ pub(crate) fn label_accepted(sol: &Solution<13, 12, 4>) -> bool {
 /// One adaptive-teacher MPC step: `π_λ` with the learner as an action prior
 /// on the first control (falls back to no prior if the learner's covariance
 /// is not positive definite).
-pub(crate) fn adaptive_step(
-    teacher: &mut QuadMpc,
-    quad: &Quadrotor,
-    cost: &TaskCost<'_>,
-    learner: &Gauss,
+pub(crate) fn adaptive_step<D, C, const NX: usize, const NDX: usize, const NU: usize>(
+    teacher: &mut Mpc<NX, NDX, NU>,
+    dynamics: &D,
+    cost: &C,
+    learner: &Gauss<NU>,
     lambda: f64,
-    x: &State,
-) -> MpcStep<12, 4> {
+    x: &SVector<f64, NX>,
+) -> MpcStep<NDX, NU>
+where
+    D: Dynamics<NX, NDX, NU>,
+    C: Cost<NX, NDX, NU>,
+{
     match ActionPrior::new(learner.mean, learner.covariance) {
-        Ok(prior) => teacher.step(quad, cost, &prior, lambda, x),
-        Err(_) => teacher.step(quad, cost, &(), 0.0, x),
+        Ok(prior) => teacher.step(dynamics, cost, &prior, lambda, x),
+        Err(_) => teacher.step(dynamics, cost, &(), 0.0, x),
     }
 }
 
 /// PLATO's adaptive teacher at the first knot in closed form from the
-/// expert's controller (see [`AdaptiveSolve::FirstKnot`]). `None` if a
-/// covariance is not positive definite or the box QP fails.
-pub(crate) fn adaptive_first_knot(
-    expert: &Gauss,
-    learner: &Gauss,
+/// expert's controller (see [`AdaptiveSolve::FirstKnot`](crate::AdaptiveSolve::FirstKnot)).
+/// `None` if a covariance is not positive definite or the box QP fails.
+pub(crate) fn adaptive_first_knot<D, const NX: usize, const NDX: usize, const NU: usize>(
+    expert: &Gauss<NU>,
+    learner: &Gauss<NU>,
     alpha: f64,
     lambda: f64,
-    quad: &Quadrotor,
-) -> Option<Gauss> {
+    dynamics: &D,
+) -> Option<Gauss<NU>>
+where
+    D: Dynamics<NX, NDX, NU>,
+{
     let quu = precision_of(&expert.covariance)? * alpha;
     let p = precision_of(&learner.covariance)? * lambda;
     let h = quu + p;
     let g = -(quu * expert.mean + p * learner.mean);
-    let lower = quad.control_lower();
-    let upper = quad.control_upper();
+    let lower = dynamics.control_lower();
+    let upper = dynamics.control_upper();
     let sol = box_qp(&h, &g, &lower, &upper, &expert.mean, &Default::default())?;
     let hinv = Cholesky::new((h + h.transpose()) * 0.5)?.inverse();
     let covariance = (hinv + hinv.transpose()) * (0.5 * (alpha + lambda));

@@ -1,7 +1,7 @@
 //! Observations: layout and the Jacobian of their state-determined part.
 
 use nalgebra::SVector;
-use plato_algos::{LocalMapConfig, ObservationKind, Observer};
+use plato_algos::{LocalMapConfig, ObservationKind, QuadrotorObservation};
 use plato_dynamics::{Dynamics, Quadrotor};
 use plato_world::{Forest, ForestConfig, LaserConfig, ProprioceptiveNoise, Scene, SensorConfig};
 use proptest::prelude::*;
@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::strategies::flight_state;
 
-fn observe(o: &Observer, scene: &dyn Scene, x: &SVector<f64, 13>) -> Vec<f64> {
+fn observe(o: &QuadrotorObservation, scene: &dyn Scene, x: &SVector<f64, 13>) -> Vec<f64> {
     let mut out = vec![0.0; o.dim()];
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     o.build(scene, x, &[], &mut rng, &mut out).unwrap();
@@ -30,7 +30,7 @@ proptest! {
         } else {
             ObservationKind::Sensor(SensorConfig::Laser(LaserConfig::default()))
         };
-        let o = Observer::new(&kind, 0, ProprioceptiveNoise::default()).unwrap();
+        let o = QuadrotorObservation::new(&kind, 0, ProprioceptiveNoise::default()).unwrap();
         let p = o.proprioceptive_dim();
         prop_assert_eq!(p, if full { 12 } else { 10 });
         let j = o.state_jacobian(&x);
@@ -51,14 +51,14 @@ proptest! {
 
 #[test]
 fn laser_and_camera_observations_have_the_paper_sizes() {
-    let laser = Observer::new(
+    let laser = QuadrotorObservation::new(
         &ObservationKind::Sensor(SensorConfig::Laser(LaserConfig::default())),
         0,
         ProprioceptiveNoise::default(),
     )
     .unwrap();
     assert_eq!(laser.dim(), 40);
-    let camera = Observer::new(
+    let camera = QuadrotorObservation::new(
         &ObservationKind::Sensor(SensorConfig::Camera(Default::default())),
         2,
         ProprioceptiveNoise::default(),

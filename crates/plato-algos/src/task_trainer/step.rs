@@ -1,30 +1,56 @@
 //! One control step of a training flight: the controllers the method
-//! needs, who acts and who labels (the paper's Table I), the label, the
-//! simulated step and the crash reset.
+//! needs, who acts and who labels (the method's unit), the label, the
+//! simulated step and the respawn after a failure.
 
-#[allow(clippy::wildcard_imports)]
-use super::*;
+use nalgebra::SVector;
+use plato_dynamics::Dynamics;
+use plato_ilqg::{Cost, KlPrior, LinearGaussianPrior, Recovery, gaussian_kl};
+use rand::Rng;
 
-impl Trainer {
-    /// One control step of a training flight. Returns whether it crashed.
+use super::episodes::Offset;
+use super::{Tally, TaskTrainer, timed};
+use crate::config::AdaptiveSolve;
+use crate::error::AlgoError;
+use crate::lambda::RiseSignal;
+use crate::learner::{Learner, policy_error};
+use crate::method::ActionSource;
+use crate::methods::{Actor, Teacher, TrainingMethod};
+use crate::observer::{StepInfo, StepObserver};
+use crate::task::{Failure, Task};
+use crate::teacher::{
+    Gauss, adaptive_first_knot, adaptive_step, label_accepted, precision_of, sample,
+    standard_normal,
+};
+
+/// MPC-GPS's prior at an episode step: the linearised learner, the knot
+/// offset into it and its KL weight.
+pub(super) type GpsPrior<'a, const NX: usize, const NDX: usize, const NU: usize> =
+    (&'a LinearGaussianPrior<NX, NDX, NU>, usize, f64);
+
+impl<T, L, M, const NX: usize, const NDX: usize, const NU: usize> TaskTrainer<T, L, M, NX, NDX, NU>
+where
+    T: Task<NX, NDX, NU> + Sync,
+    L: Learner<NU> + Sync,
+    M: TrainingMethod,
+{
+    /// One control step of a training flight. Returns whether it failed.
     pub(super) fn training_step(
         &mut self,
         iteration: usize,
         step: usize,
         beta: f64,
-        gps: Option<(&LinearGaussianPrior<13, 12, 4>, usize, f64)>,
-        observer: &mut dyn StepObserver,
+        gps: Option<GpsPrior<'_, NX, NDX, NU>>,
+        observer: &mut dyn StepObserver<NX, NU>,
         tally: &mut Tally,
     ) -> Result<bool, AlgoError> {
-        let Trainer {
-            active: config,
+        let TaskTrainer {
+            config,
             method,
-            quad,
-            observer: obs_builder,
-            policy,
+            task: task_mut,
+            learner: policy,
             dataset,
             fits,
-            flight,
+            x: flight,
             expert,
             teacher,
             label_solver,
@@ -34,52 +60,38 @@ impl Trainer {
             rng_action,
             rng_obs,
             rng_mix,
-            rng_cmd,
+            rng_task,
             obs,
-            hover,
             ..
         } = self;
-        let Some(flight) = flight.as_mut() else {
+        let Some(x) = *flight else {
             return Ok(false);
         };
-        let x = flight.x;
-        let p = quadrotor::position(&x);
-        flight.scene.advance(&p);
-        let scene: &dyn Scene = flight.scene.as_ref();
-
-        // Target velocity and the task cost.
-        let command_values = flight.command.map(|c| [c.value.x, c.value.y]);
-        let target = match &flight.command {
-            Some(c) => Vector3::new(c.value.x, c.value.y, 0.0),
-            None => config.cost.target_velocity(scene, &p),
-        };
-        let cost = TaskCost::from_valid(scene, config.cost, *hover, target);
-
+        task_mut.prepare(&x);
+        let task: &T = task_mut;
+        let dynamics = task.dynamics();
+        let cost = task.cost(&x);
         // Observation (always built: same noise consumption for every method).
-        let cmd: &[f64] = match &command_values {
-            Some(c) => c,
-            None => &[],
-        };
-        obs_builder.build(scene, &x, cmd, rng_obs, obs)?;
+        task.observe(&x, rng_obs, obs)?;
 
         let fitted = *fits > 0;
-        let lambda = match method {
-            Method::Plato { .. } => *lambda_now,
-            _ => method.lambda(),
+        let lambda = if method.adapts_lambda() {
+            *lambda_now
+        } else {
+            method.lambda()
         };
         let alpha = config.teacher.mpc.solver.temperature;
         let first_knot = config.teacher.adaptive == AdaptiveSolve::FirstKnot && alpha > 0.0;
-        let (uses_prior, mixes) = match method {
-            Method::Supervised => (false, false),
-            Method::Dagger { .. } => (false, true),
-            Method::DaggerCoaching { .. } => (fitted && lambda > 0.0, true),
-            Method::Plato { .. } | Method::PlatoEpisodic { .. } => (fitted && lambda > 0.0, false),
-            Method::MpcGps { .. } => (gps.is_some(), false),
+        let kind = method.teacher();
+        let actor = method.actor();
+        let uses_prior = match kind {
+            Teacher::ExpertOnly => false,
+            Teacher::FirstControlKl => fitted && lambda > 0.0,
+            Teacher::TrajectoryKl => gps.is_some(),
         };
-        let learner = if (uses_prior && !matches!(method, Method::MpcGps { .. })) || mixes {
-            let a = policy
-                .act(obs)
-                .map_err(|e| AlgoError::component("plato-policy", e))?;
+        let mixes = actor == Actor::Mixture;
+        let learner = if (uses_prior && kind == Teacher::FirstControlKl) || mixes {
+            let a = policy.act(obs).map_err(policy_error)?;
             Some(Gauss {
                 mean: a.mean,
                 covariance: a.covariance,
@@ -89,36 +101,38 @@ impl Trainer {
         };
 
         // The controllers.
-        let mut expert_g: Option<Gauss> = None;
-        let mut adaptive_g: Option<Gauss> = None;
+        let mut expert_g: Option<Gauss<NU>> = None;
+        let mut adaptive_g: Option<Gauss<NU>> = None;
         let mut label_ok = true;
         // PLATO's label came from the label solver (else from an MPC).
         let mut label_from_solver = false;
         let mut kl = None;
-        match method {
-            Method::Supervised | Method::Dagger { .. } => {
+        let mut solve_expert = |label_ok: &mut bool, tally: &mut Tally| -> Gauss<NU> {
+            let e = timed(&mut tally.label_s, || {
+                expert.step(dynamics, &cost, &(), 0.0, &x)
+            });
+            *label_ok = e.recovery != Some(Recovery::Nominal);
+            (&e).into()
+        };
+        match (kind, actor) {
+            (Teacher::ExpertOnly, _) => expert_g = Some(solve_expert(&mut label_ok, tally)),
+            // The coach: π_λ beside π*, the mixture acts.
+            (Teacher::FirstControlKl, Actor::Mixture) => {
                 let e = timed(&mut tally.label_s, || {
-                    expert.step(quad, &cost, &(), 0.0, &x)
+                    expert.step(dynamics, &cost, &(), 0.0, &x)
                 });
-                label_ok = e.recovery != Some(Recovery::Nominal);
-                expert_g = Some((&e).into());
-            }
-            Method::DaggerCoaching { .. } => {
-                let e = timed(&mut tally.label_s, || {
-                    expert.step(quad, &cost, &(), 0.0, &x)
-                });
-                let eg: Gauss = (&e).into();
+                let eg: Gauss<NU> = (&e).into();
                 expert_g = Some(eg);
                 label_ok = e.recovery != Some(Recovery::Nominal);
                 if let (true, Some(l)) = (uses_prior, learner) {
                     let closed = (first_knot && e.recovery.is_none())
-                        .then(|| adaptive_first_knot(&eg, &l, alpha, lambda, quad))
+                        .then(|| adaptive_first_knot(&eg, &l, alpha, lambda, dynamics))
                         .flatten();
                     let a = match closed {
                         Some(a) => a,
                         None => {
                             let a = timed(&mut tally.teacher_s, || {
-                                adaptive_step(teacher, quad, &cost, &l, lambda, &x)
+                                adaptive_step(teacher, dynamics, &cost, &l, lambda, &x)
                             });
                             label_ok = a.recovery != Some(Recovery::Nominal);
                             (&a).into()
@@ -128,16 +142,17 @@ impl Trainer {
                     adaptive_g = Some(a);
                 }
             }
-            Method::Plato { .. } | Method::PlatoEpisodic { .. } if first_knot && uses_prior => {
+            // PLATO's teacher in closed form from π*'s first knot.
+            (Teacher::FirstControlKl, Actor::Teacher) if first_knot && uses_prior => {
                 let e = timed(&mut tally.label_s, || {
-                    expert.step(quad, &cost, &(), 0.0, &x)
+                    expert.step(dynamics, &cost, &(), 0.0, &x)
                 });
-                let eg: Gauss = (&e).into();
+                let eg: Gauss<NU> = (&e).into();
                 label_ok = e.recovery != Some(Recovery::Nominal);
                 expert_g = Some(eg);
                 if let Some(l) = learner {
                     let closed = if e.recovery.is_none() {
-                        adaptive_first_knot(&eg, &l, alpha, lambda, quad)
+                        adaptive_first_knot(&eg, &l, alpha, lambda, dynamics)
                     } else {
                         None
                     };
@@ -149,20 +164,21 @@ impl Trainer {
                     }
                 }
             }
-            Method::Plato { .. } | Method::PlatoEpisodic { .. } => {
-                if let (true, Some(l)) = (uses_prior, learner) {
+            // PLATO's teacher: a second MPC, then π* for the label.
+            (Teacher::FirstControlKl, Actor::Teacher) => match (uses_prior, learner) {
+                (true, Some(l)) => {
                     let a = timed(&mut tally.teacher_s, || {
-                        adaptive_step(teacher, quad, &cost, &l, lambda, &x)
+                        adaptive_step(teacher, dynamics, &cost, &l, lambda, &x)
                     });
                     kl = Some(gaussian_kl(&a.mean, &a.covariance, &l.mean, &l.covariance));
                     adaptive_g = Some((&a).into());
                     let label = if config.teacher.label_from_teacher_plan {
                         let plan = teacher.planned_controls();
                         match timed(&mut tally.label_s, || {
-                            label_solver.solve(quad, &cost, &(), 0.0, &x, Some(plan))
+                            label_solver.solve(dynamics, &cost, &(), 0.0, &x, Some(plan))
                         }) {
                             Ok(sol) if label_accepted(sol) => Some(Gauss {
-                                mean: quad.clamp_control(&sol.controls[0]),
+                                mean: dynamics.clamp_control(&sol.controls[0]),
                                 covariance: sol.covariances[0],
                             }),
                             Ok(_) => {
@@ -189,7 +205,7 @@ impl Trainer {
                                 expert.reset();
                             }
                             let e = timed(&mut tally.label_s, || {
-                                expert.step(quad, &cost, &(), 0.0, &x)
+                                expert.step(dynamics, &cost, &(), 0.0, &x)
                             });
                             label_ok = e.recovery != Some(Recovery::Nominal);
                             (&e).into()
@@ -205,29 +221,25 @@ impl Trainer {
                         let teacher_cost = teacher.solution().stats.task_cost;
                         *lambda_now = adaptation.update(lambda, teacher_cost, label_cost);
                     }
-                } else {
-                    let e = timed(&mut tally.label_s, || {
-                        expert.step(quad, &cost, &(), 0.0, &x)
-                    });
-                    label_ok = e.recovery != Some(Recovery::Nominal);
-                    expert_g = Some((&e).into());
                 }
-            }
-            Method::MpcGps { .. } => {
+                _ => expert_g = Some(solve_expert(&mut label_ok, tally)),
+            },
+            // MPC-GPS: the per-knot KL teacher (its own MPC) acts and labels.
+            (Teacher::TrajectoryKl, _) => {
                 if let Some((prior, t, lam)) = gps {
                     let view = Offset { prior, offset: t };
                     let a = timed(&mut tally.teacher_s, || {
-                        teacher.step(quad, &cost, &view, lam, &x)
+                        teacher.step(dynamics, &cost, &view, lam, &x)
                     });
                     label_ok = a.recovery != Some(Recovery::Nominal);
                     if let Some(term) = view.term(0) {
-                        let pm = term.mean_at(quad, &x);
+                        let pm = term.mean_at(dynamics, &x);
                         kl = Some(gaussian_kl(&a.mean, &a.covariance, &pm, term.covariance));
                     }
                     adaptive_g = Some((&a).into());
                 } else {
                     let e = timed(&mut tally.teacher_s, || {
-                        teacher.step(quad, &cost, &(), 0.0, &x)
+                        teacher.step(dynamics, &cost, &(), 0.0, &x)
                     });
                     label_ok = e.recovery != Some(Recovery::Nominal);
                     expert_g = Some((&e).into());
@@ -235,10 +247,13 @@ impl Trainer {
             }
         }
 
-        // Which controller acts and which labels.
-        let (executed_src, executed) = match method {
-            Method::Supervised => (ActionSource::Expert, expert_g),
-            Method::Dagger { .. } | Method::DaggerCoaching { .. } => {
+        // Who acts and who labels: the method's unit.
+        let teacher_or_expert = || match adaptive_g {
+            Some(a) => (ActionSource::Adaptive, Some(a)),
+            None => (ActionSource::Expert, expert_g),
+        };
+        let (executed_src, executed) = match actor {
+            Actor::Mixture => {
                 let draw: f64 = rng_mix.random();
                 if draw < beta {
                     (ActionSource::Expert, expert_g)
@@ -246,22 +261,11 @@ impl Trainer {
                     (ActionSource::Learner, learner)
                 }
             }
-            Method::Plato { .. } | Method::PlatoEpisodic { .. } | Method::MpcGps { .. } => {
-                match adaptive_g {
-                    Some(a) => (ActionSource::Adaptive, Some(a)),
-                    None => (ActionSource::Expert, expert_g),
-                }
-            }
+            Actor::Teacher => teacher_or_expert(),
         };
-        let (label_src, label) = match method {
-            Method::Supervised
-            | Method::Dagger { .. }
-            | Method::Plato { .. }
-            | Method::PlatoEpisodic { .. } => (ActionSource::Expert, expert_g),
-            Method::DaggerCoaching { .. } | Method::MpcGps { .. } => match adaptive_g {
-                Some(a) => (ActionSource::Adaptive, Some(a)),
-                None => (ActionSource::Expert, expert_g),
-            },
+        let (label_src, label) = match method.label() {
+            ActionSource::Adaptive => teacher_or_expert(),
+            _ => (ActionSource::Expert, expert_g),
         };
         let Some(executed) = executed else {
             return Err(AlgoError::component(
@@ -271,22 +275,21 @@ impl Trainer {
         };
 
         // Execute.
-        let z = normal4(rng_action);
-        let n = normal4(rng_action);
+        let z = standard_normal::<NU>(rng_action);
+        let n = standard_normal::<NU>(rng_action);
         let mut u = if config.sample_actions {
             sample(&executed, &z)
         } else {
             executed.mean
         };
-        u += n * config.noise.control_rad_s;
-        let u = quad.clamp_control(&u);
+        u += n * config.control_noise;
+        let u = dynamics.clamp_control(&u);
         let u = if u.iter().all(|v| v.is_finite()) {
             u
         } else {
-            *hover
+            dynamics.nominal_control()
         };
         tally.cost_sum += {
-            use plato_ilqg::Cost;
             let c = cost.stage_cost(0, &x, &u);
             if c.is_finite() { c.min(1e12) } else { 1e12 }
         };
@@ -312,12 +315,12 @@ impl Trainer {
             && let Some(l) = &label
         {
             let teacher_mean = adaptive_g.as_ref().map_or(l.mean, |a| a.mean);
-            d.shadow_expert(quad, &cost, &x, step, l, &teacher_mean);
+            d.shadow_expert(dynamics, &cost, &x, step, l, &teacher_mean);
         }
         if let Some(d) = diagnostics.as_mut()
             && d.samples_step(step)
         {
-            let plan: &[Control] = if label_from_solver {
+            let plan: &[SVector<f64, NU>] = if label_from_solver {
                 &label_solver.solution().controls
             } else if label_src == ActionSource::Adaptive {
                 teacher.planned_controls()
@@ -332,7 +335,7 @@ impl Trainer {
                 (None, true) => policy.act(obs).ok().map(|a| a.mean),
             };
             d.sample_training_step(
-                quad,
+                dynamics,
                 &cost,
                 &x,
                 plan,
@@ -342,40 +345,34 @@ impl Trainer {
             );
         }
 
-        // Step the vehicle.
-        let x_next = quad.step(&x, &u);
-        let failed = failure(scene, &x_next, config);
+        // Step the robot.
+        let x_next = dynamics.step(&x, &u);
+        let failed = task.failure(&x_next);
         let crashed = failed.is_some();
         tally.steps += 1;
-        {
-            let info = StepInfo {
-                iteration,
-                step,
-                state: &x,
-                observation: obs,
-                executed: executed_src,
-                control: &u,
-                labelled,
-                label_mean: labelled.and(label.as_ref().map(|g| &g.mean)),
-                learner_mean: learner.as_ref().map(|g| &g.mean),
-                expert_mean: expert_g.as_ref().map(|g| &g.mean),
-                adaptive_mean: adaptive_g.as_ref().map(|g| &g.mean),
-                crashed,
-            };
-            observer.on_step(&info);
-        }
+        observer.on_step(&StepInfo {
+            iteration,
+            step,
+            state: &x,
+            observation: obs,
+            executed: executed_src,
+            control: &u,
+            labelled,
+            label_mean: labelled.and(label.as_ref().map(|g| &g.mean)),
+            learner_mean: learner.as_ref().map(|g| &g.mean),
+            expert_mean: expert_g.as_ref().map(|g| &g.mean),
+            adaptive_mean: adaptive_g.as_ref().map(|g| &g.mean),
+            crashed,
+        });
+        drop(cost);
+        let mut x_now = x;
         if let Some(f) = failed {
             match f {
                 Failure::Crash => tally.crashes += 1,
                 Failure::LeftEnvelope => tally.envelope_exits += 1,
             }
-            if !method.is_episodic() {
-                let from = if p.x.is_finite() { p.x } else { 0.0 };
-                let cmd = flight.command.map(|c| c.value);
-                flight.x =
-                    safe_state_near(scene, from + config.reset.advance_m, config, cmd.as_ref())?;
-                let np = quadrotor::position(&flight.x);
-                flight.scene.advance(&np);
+            if method.conditions().is_none() {
+                x_now = task_mut.respawn(&x, rng_task)?;
                 expert.reset();
                 teacher.reset();
                 if let Some(d) = diagnostics.as_mut() {
@@ -383,11 +380,10 @@ impl Trainer {
                 }
             }
         } else {
-            flight.x = x_next;
+            x_now = x_next;
         }
-        if let (Some(c), Some(cc)) = (flight.command.as_mut(), config.commands.as_ref()) {
-            c.update(cc, &quadrotor::velocity(&flight.x), quad.dt(), rng_cmd);
-        }
+        *flight = Some(x_now);
+        task_mut.after_step(&x_now, rng_task);
         Ok(crashed)
     }
 }

@@ -1,56 +1,64 @@
 //! MPC-GPS's episodes (and PLATO on the same conditions): fixed start
-//! states and worlds per condition, deterministic resets, and the learner
-//! linearised along the previous rollout of each condition.
+//! conditions, deterministic resets, and the learner linearised along the
+//! previous episode of each condition.
 
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, SVector};
 use plato_ilqg::{KlPrior, LinearGaussianPrior, PriorTerm};
 use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
-use super::{Tally, Trainer};
+use super::{Tally, TaskTrainer};
 use crate::error::AlgoError;
-use crate::flight::build_world;
-use crate::method::Method;
+use crate::learner::Learner;
+use crate::methods::{Teacher, TrainingMethod};
 use crate::observer::StepObserver;
 use crate::seeds::{Stream, derive};
-use plato_dynamics::quadrotor::State;
+use crate::task::{Task, TaskRng};
 
 /// [`KlPrior`] view of a [`LinearGaussianPrior`] starting at knot `offset`
 /// (MPC-GPS: knot `k` of the horizon at episode step `t` is knot `t + k` of
-/// the previous rollout).
-pub(super) struct Offset<'a> {
-    pub(super) prior: &'a LinearGaussianPrior<13, 12, 4>,
+/// the previous episode).
+pub(super) struct Offset<'a, const NX: usize, const NDX: usize, const NU: usize> {
+    pub(super) prior: &'a LinearGaussianPrior<NX, NDX, NU>,
     pub(super) offset: usize,
 }
 
-impl KlPrior<13, 12, 4> for Offset<'_> {
+impl<const NX: usize, const NDX: usize, const NU: usize> KlPrior<NX, NDX, NU>
+    for Offset<'_, NX, NDX, NU>
+{
     #[inline]
-    fn term(&self, knot: usize) -> Option<PriorTerm<'_, 13, 12, 4>> {
+    fn term(&self, knot: usize) -> Option<PriorTerm<'_, NX, NDX, NU>> {
         self.prior.term(knot + self.offset)
     }
 }
 
-/// A recorded MPC-GPS rollout of one condition.
-#[derive(Debug, Clone, Default)]
-pub(super) struct Rollout {
-    pub(super) states: Vec<State>,
+/// A recorded episode of one condition.
+#[derive(Debug, Clone)]
+pub(super) struct Rollout<const NX: usize> {
+    pub(super) states: Vec<SVector<f64, NX>>,
     /// Observations, flat (`states.len() × dim`).
     pub(super) observations: Vec<f64>,
 }
 
-/// One MPC-GPS condition: a fixed world and start state.
-#[derive(Debug, Clone)]
-pub(super) struct Condition {
-    pub(super) world_seed: u64,
-    pub(super) previous: Rollout,
+impl<const NX: usize> Default for Rollout<NX> {
+    fn default() -> Self {
+        Rollout {
+            states: Vec::new(),
+            observations: Vec::new(),
+        }
+    }
 }
 
-impl Trainer {
-    /// MPC-GPS: one episode per condition from its fixed start.
+impl<T, L, M, const NX: usize, const NDX: usize, const NU: usize> TaskTrainer<T, L, M, NX, NDX, NU>
+where
+    T: Task<NX, NDX, NU> + Sync,
+    L: Learner<NU> + Sync,
+    M: TrainingMethod,
+{
+    /// One episode per condition from its fixed start.
     pub(super) fn run_episodes(
         &mut self,
         iteration: usize,
-        observer: &mut dyn StepObserver,
+        observer: &mut dyn StepObserver<NX, NU>,
         tally: &mut Tally,
     ) -> Result<(), AlgoError> {
         let Some(conditions) = self.method.conditions() else {
@@ -58,22 +66,19 @@ impl Trainer {
         };
         // MPC-GPS's KL weight on the linearised learner; PLATO on the same
         // episodes keeps its own first-control KL (no linearised prior).
-        let gps_lambda = match self.method {
-            Method::MpcGps { lambda, .. } => Some(lambda),
-            _ => None,
-        };
+        let gps_lambda =
+            (self.method.teacher() == Teacher::TrajectoryKl).then(|| self.method.lambda());
         let steps = self.steps_per(self.config.flight_time_s / conditions as f64);
         let mut step_index = 0;
         for c in 0..conditions {
-            let scene = build_world(&self.active.world, self.conditions[c].world_seed)?;
-            // The same command sequence in every episode of a condition.
-            self.rng_cmd =
-                ChaCha8Rng::seed_from_u64(derive(self.seed, Stream::Command, c as u64 + 1, 0));
-            let flight = self.new_flight(scene)?;
-            self.flight = Some(flight);
+            self.task.enter_condition(c)?;
+            // The same task stream (e.g. commands) in every episode of a condition.
+            self.rng_task =
+                TaskRng::seed_from_u64(derive(self.seed, Stream::Command, c as u64 + 1, 0));
+            self.start_flight()?;
             let prior = match gps_lambda {
                 Some(lambda) if lambda > 0.0 && self.fits > 0 => self
-                    .linearise(&self.conditions[c].previous)?
+                    .linearise(&self.episodes[c])?
                     .map(|p| (p, lambda)),
                 _ => None,
             };
@@ -82,8 +87,8 @@ impl Trainer {
                 observations: Vec::with_capacity(steps * self.obs.len()),
             };
             for t in 0..steps {
-                if let Some(f) = &self.flight {
-                    rollout.states.push(f.x);
+                if let Some(x) = &self.x {
+                    rollout.states.push(*x);
                 }
                 let gps = prior.as_ref().map(|(p, lambda)| (p, t, *lambda));
                 let crashed =
@@ -94,49 +99,48 @@ impl Trainer {
                     break;
                 }
             }
-            self.conditions[c].previous = rollout;
+            self.episodes[c] = rollout;
         }
-        self.flight = None;
+        self.x = None;
         Ok(())
     }
 
-    /// The learner linearised along a recorded rollout (MPC-GPS).
-    pub(super) fn linearise(
+    /// The learner linearised along a recorded episode (MPC-GPS):
+    /// `π̄_s(u|x) = N(μ_θ(ō_s) + K_s (x ⊖ x̄_s), Σ_θ)` with
+    /// `K_s = ∂μ_θ/∂o · ∂o/∂x` through the task's proprioceptive entries.
+    fn linearise(
         &self,
-        rollout: &Rollout,
-    ) -> Result<Option<LinearGaussianPrior<13, 12, 4>>, AlgoError> {
+        rollout: &Rollout<NX>,
+    ) -> Result<Option<LinearGaussianPrior<NX, NDX, NU>>, AlgoError> {
         let n = rollout.states.len();
         let d = self.obs.len();
         if n == 0 || rollout.observations.len() != n * d {
             return Ok(None);
         }
-        let pdim = self.observer.proprioceptive_dim();
-        let mut jac = vec![0.0; 4 * d];
+        let pdim = self.task.proprioceptive_dim().min(d);
+        let mut jac = vec![0.0; NU * d];
+        let mut jo = vec![0.0; pdim * NDX];
         let mut means = Vec::with_capacity(n);
         let mut gains = Vec::with_capacity(n);
         let mut covs = Vec::with_capacity(n);
-        let cov = self.policy.covariance();
         for (t, x) in rollout.states.iter().enumerate() {
             let o = &rollout.observations[t * d..(t + 1) * d];
-            let act = self
-                .policy
-                .mean_jacobian_to_slice(o, &mut jac)
-                .map_err(|e| AlgoError::component("plato-policy", e))?;
-            let jo = self.observer.state_jacobian(x);
-            let mut k = SMatrix::<f64, 4, 12>::zeros();
+            let act = self.learner.mean_jacobian(o, &mut jac)?;
+            self.task.proprioceptive_jacobian(x, &mut jo);
+            let mut k = SMatrix::<f64, NU, NDX>::zeros();
             for j in 0..pdim {
-                for r in 0..4 {
-                    let a = jac[j * 4 + r];
+                for r in 0..NU {
+                    let a = jac[j * NU + r];
                     if a != 0.0 {
-                        for col in 0..12 {
-                            k[(r, col)] += a * jo[(j, col)];
+                        for col in 0..NDX {
+                            k[(r, col)] += a * jo[j * NDX + col];
                         }
                     }
                 }
             }
             means.push(act.mean);
             gains.push(k);
-            covs.push(cov);
+            covs.push(act.covariance);
         }
         LinearGaussianPrior::new(means, gains, rollout.states.clone(), covs)
             .map(Some)

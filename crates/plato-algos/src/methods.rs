@@ -1,0 +1,312 @@
+//! The training methods as small units (the paper's Table I): each says
+//! which teacher it needs, who acts and who labels. The trainer
+//! ([`TaskTrainer`](crate::TaskTrainer)) does the rest for every method, so a
+//! new method is one new implementation of [`TrainingMethod`].
+//!
+//! | unit | teacher besides `π*` | acts | labels |
+//! |---|---|---|---|
+//! | [`Supervised`] | none | [`Actor::Teacher`] (= `π*`) | `π*` |
+//! | [`Dagger`] | none | [`Actor::Mixture`]: `π*` w.p. `β_i`, else `π_θ` | `π*` |
+//! | [`Coaching`] | `π_λ` ([`Teacher::FirstControlKl`]) | [`Actor::Mixture`] | `π_λ` |
+//! | [`Plato`] | `π_λ` ([`Teacher::FirstControlKl`]) | [`Actor::Teacher`] (= `π_λ`) | `π*` |
+//! | [`MpcGps`] | `π_λ^GPS` ([`Teacher::TrajectoryKl`]), episodic | [`Actor::Teacher`] | `π_λ^GPS` |
+//! | [`PlatoEpisodic`] | `π_λ`, on MPC-GPS's episodes | [`Actor::Teacher`] | `π*` |
+
+use crate::error::{AlgoError, check_f64, check_usize};
+use crate::method::{ActionSource, MAX_LAMBDA};
+use crate::schedule::BetaSchedule;
+
+/// The teacher a method solves besides the expert `π*` (the MPC on the task
+/// cost alone).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Teacher {
+    /// None: only `π*`.
+    ExpertOnly,
+    /// `π_λ`: the MPC on `J + λ KL(π ‖ π_θ(·|o_t))`, the KL on the first
+    /// control (an [`ActionPrior`](plato_ilqg::ActionPrior)). Used once the
+    /// learner has been fitted and `λ > 0`; `π*` otherwise.
+    FirstControlKl,
+    /// `π_λ^GPS`: the MPC with a KL term at every knot towards the learner
+    /// linearised along the previous episode of the same condition
+    /// (MPC-GPS; episodic methods only).
+    TrajectoryKl,
+}
+
+/// Who executes the control at a training step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Actor {
+    /// The method's teacher (`π_λ` when it was solved, else `π*`).
+    Teacher,
+    /// Per step, `π*` with probability `β_i` ([`TrainingMethod::beta`]),
+    /// else the learner `π_θ` (DAgger's mixture, one draw per step).
+    Mixture,
+}
+
+/// One training method: which controllers it needs, who acts and who
+/// labels. Everything else (solving, noise, the dataset, fits, crashes and
+/// resets, records) is common to all methods.
+pub trait TrainingMethod: std::fmt::Debug {
+    /// A stable identifier including the parameters, e.g.
+    /// `"plato(lambda=10)"` (used in records).
+    fn name(&self) -> String;
+
+    /// The teacher besides `π*`.
+    fn teacher(&self) -> Teacher;
+
+    /// The KL weight `λ` of that teacher (0 without one), dimensionless.
+    fn lambda(&self) -> f64;
+
+    /// Who acts.
+    fn actor(&self) -> Actor;
+
+    /// The probability that `π*` acts at a step of iteration `iteration`
+    /// of `iterations` (recorded as `β`; the mixture's weight for
+    /// [`Actor::Mixture`]).
+    fn beta(&self, iteration: usize, iterations: usize) -> f64;
+
+    /// Who labels: [`ActionSource::Expert`] (`π*`) or
+    /// [`ActionSource::Adaptive`] (the teacher, `π*` when it was not
+    /// solved).
+    fn label(&self) -> ActionSource;
+
+    /// The number of fixed start conditions of an episodic method (MPC-GPS),
+    /// `None` for reset-free training (default).
+    fn conditions(&self) -> Option<usize> {
+        None
+    }
+
+    /// Whether the method's `λ` follows the trainer's
+    /// [`LambdaAdaptation`](crate::LambdaAdaptation) (PLATO only). Default false.
+    fn adapts_lambda(&self) -> bool {
+        false
+    }
+
+    /// Checks the parameters.
+    ///
+    /// # Errors
+    /// [`AlgoError::InvalidConfig`] naming the field.
+    fn validate(&self) -> Result<(), AlgoError> {
+        Ok(())
+    }
+}
+
+/// Supervised learning: execute and label `π*`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Supervised;
+
+/// DAgger: execute the per-step mixture of `π*` and `π_θ`, label `π*`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dagger {
+    /// Mixing schedule `β_i`.
+    pub schedule: BetaSchedule,
+}
+
+/// DAgger with coaching (He et al. 2012): the mixture acts, the coach `π_λ`
+/// labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coaching {
+    /// Mixing schedule `β_i`.
+    pub schedule: BetaSchedule,
+    /// The coach's KL weight, in `[0, 1e9]`.
+    pub lambda: f64,
+}
+
+/// PLATO: the adaptive teacher `π_λ` acts, `π*` labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plato {
+    /// KL weight, in `[0, 1e9]`.
+    pub lambda: f64,
+}
+
+/// MPC-GPS (Zhang et al. 2016): episodes from fixed starts; `π_λ^GPS` acts
+/// and labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcGps {
+    /// KL weight, in `[0, 1e9]`.
+    pub lambda: f64,
+    /// Fixed start conditions (episodes per iteration), in `1..=64`.
+    pub conditions: usize,
+}
+
+/// PLATO on MPC-GPS's episodes: `π_λ` acts, `π*` labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatoEpisodic {
+    /// KL weight, in `[0, 1e9]`.
+    pub lambda: f64,
+    /// Fixed start conditions (episodes per iteration), in `1..=64`.
+    pub conditions: usize,
+}
+
+/// `β` of a method whose teacher acts: 1 (supervised) when `λ = 0`, else 0.
+fn teacher_beta(lambda: f64) -> f64 {
+    if lambda == 0.0 { 1.0 } else { 0.0 }
+}
+
+/// Checks a KL weight.
+pub(crate) fn check_lambda(field: &str, lambda: f64) -> Result<(), AlgoError> {
+    check_f64(
+        field,
+        lambda,
+        |v| (0.0..=MAX_LAMBDA).contains(&v),
+        "a value in [0, 1e9]",
+    )
+}
+
+impl TrainingMethod for Supervised {
+    fn name(&self) -> String {
+        "supervised".into()
+    }
+    fn teacher(&self) -> Teacher {
+        Teacher::ExpertOnly
+    }
+    fn lambda(&self) -> f64 {
+        0.0
+    }
+    fn actor(&self) -> Actor {
+        Actor::Teacher
+    }
+    fn beta(&self, _: usize, _: usize) -> f64 {
+        1.0
+    }
+    fn label(&self) -> ActionSource {
+        ActionSource::Expert
+    }
+}
+
+impl TrainingMethod for Dagger {
+    fn name(&self) -> String {
+        format!("dagger({})", self.schedule.name())
+    }
+    fn teacher(&self) -> Teacher {
+        Teacher::ExpertOnly
+    }
+    fn lambda(&self) -> f64 {
+        0.0
+    }
+    fn actor(&self) -> Actor {
+        Actor::Mixture
+    }
+    fn beta(&self, iteration: usize, iterations: usize) -> f64 {
+        self.schedule.beta(iteration, iterations)
+    }
+    fn label(&self) -> ActionSource {
+        ActionSource::Expert
+    }
+    fn validate(&self) -> Result<(), AlgoError> {
+        self.schedule.validate("Method::Dagger::schedule")
+    }
+}
+
+impl TrainingMethod for Coaching {
+    fn name(&self) -> String {
+        format!("coaching({},lambda={})", self.schedule.name(), self.lambda)
+    }
+    fn teacher(&self) -> Teacher {
+        Teacher::FirstControlKl
+    }
+    fn lambda(&self) -> f64 {
+        self.lambda
+    }
+    fn actor(&self) -> Actor {
+        Actor::Mixture
+    }
+    fn beta(&self, iteration: usize, iterations: usize) -> f64 {
+        self.schedule.beta(iteration, iterations)
+    }
+    fn label(&self) -> ActionSource {
+        ActionSource::Adaptive
+    }
+    fn validate(&self) -> Result<(), AlgoError> {
+        self.schedule.validate("Method::DaggerCoaching::schedule")?;
+        check_lambda("Method::DaggerCoaching::lambda", self.lambda)
+    }
+}
+
+impl TrainingMethod for Plato {
+    fn name(&self) -> String {
+        format!("plato(lambda={})", self.lambda)
+    }
+    fn teacher(&self) -> Teacher {
+        Teacher::FirstControlKl
+    }
+    fn lambda(&self) -> f64 {
+        self.lambda
+    }
+    fn actor(&self) -> Actor {
+        Actor::Teacher
+    }
+    fn beta(&self, _: usize, _: usize) -> f64 {
+        teacher_beta(self.lambda)
+    }
+    fn label(&self) -> ActionSource {
+        ActionSource::Expert
+    }
+    fn adapts_lambda(&self) -> bool {
+        true
+    }
+    fn validate(&self) -> Result<(), AlgoError> {
+        check_lambda("Method::Plato::lambda", self.lambda)
+    }
+}
+
+impl TrainingMethod for MpcGps {
+    fn name(&self) -> String {
+        format!(
+            "mpc_gps(lambda={},conditions={})",
+            self.lambda, self.conditions
+        )
+    }
+    fn teacher(&self) -> Teacher {
+        Teacher::TrajectoryKl
+    }
+    fn lambda(&self) -> f64 {
+        self.lambda
+    }
+    fn actor(&self) -> Actor {
+        Actor::Teacher
+    }
+    fn beta(&self, _: usize, _: usize) -> f64 {
+        0.0
+    }
+    fn label(&self) -> ActionSource {
+        ActionSource::Adaptive
+    }
+    fn conditions(&self) -> Option<usize> {
+        Some(self.conditions)
+    }
+    fn validate(&self) -> Result<(), AlgoError> {
+        check_lambda("Method::MpcGps::lambda", self.lambda)?;
+        check_usize("Method::MpcGps::conditions", self.conditions, 1, 64)
+    }
+}
+
+impl TrainingMethod for PlatoEpisodic {
+    fn name(&self) -> String {
+        format!(
+            "plato_episodic(lambda={},conditions={})",
+            self.lambda, self.conditions
+        )
+    }
+    fn teacher(&self) -> Teacher {
+        Teacher::FirstControlKl
+    }
+    fn lambda(&self) -> f64 {
+        self.lambda
+    }
+    fn actor(&self) -> Actor {
+        Actor::Teacher
+    }
+    fn beta(&self, _: usize, _: usize) -> f64 {
+        teacher_beta(self.lambda)
+    }
+    fn label(&self) -> ActionSource {
+        ActionSource::Expert
+    }
+    fn conditions(&self) -> Option<usize> {
+        Some(self.conditions)
+    }
+    fn validate(&self) -> Result<(), AlgoError> {
+        check_lambda("Method::PlatoEpisodic::lambda", self.lambda)?;
+        check_usize("Method::PlatoEpisodic::conditions", self.conditions, 1, 64)
+    }
+}
