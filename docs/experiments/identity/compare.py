@@ -1,0 +1,19 @@
+import json,sys
+def load(p):
+    out={}
+    for line in open(p):
+        r=json.loads(line)
+        k=(r['method'],r['seed'],r['iteration'])
+        r={a:b for a,b in r.items() if not a.startswith('wall_')}
+        out[k]=r
+    return out
+a=load(sys.argv[1]); b=load(sys.argv[2])
+assert a.keys()==b.keys(), (len(a),len(b))
+diff=0
+for k in a:
+    if a[k]!=b[k]:
+        diff+=1
+        if diff<=5:
+            for f in a[k]:
+                if a[k][f]!=b[k].get(f): print(k,f,a[k][f],b[k].get(f))
+print(f"{len(a)} records, {diff} differ (ignoring wall_* fields)")

@@ -1,0 +1,11 @@
+#!/bin/bash
+# usage: run_all.sh REPO OUTROOT
+set -e
+cd $1
+for p in forest_laser mpc_gps_forest switching_camera forest_laser_commands full_state_vs_observation; do
+  flock /tmp/plato-cargo.lock cargo run -q --example experiment -- --preset $p --seeds 2 --out $2/$p > $2/$p.log 2>&1
+done
+for c in variants firstknot; do
+  flock /tmp/plato-cargo.lock cargo run -q --example experiment -- --config docs/experiments/identity/$c.toml --out $2/$c > $2/$c.log 2>&1
+done
+echo done > $2/DONE
