@@ -10,9 +10,7 @@ use crate::config::IlqgConfig;
 use crate::controller::LinearGaussianController;
 use crate::cost::{Cost, StageExpansion, TerminalExpansion};
 use crate::error::IlqgError;
-#[path = "backward.rs"]
 mod backward;
-#[path = "forward.rs"]
 mod forward;
 use backward::Backward;
 
