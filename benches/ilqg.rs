@@ -26,7 +26,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{SVector, Vector3};
 use plato::dynamics::quadrotor::{State, state_at_rest};
 use plato::dynamics::{Dynamics, Quadrotor, QuadrotorParams};
-use plato::ilqg::{Ilqg, IlqgConfig, Mpc, MpcConfig, QuadraticCost};
+use plato::ilqg::{Ilqg, IlqgConfig, Mpc, MpcConfig, Problem, QuadraticCost};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -84,21 +84,23 @@ fn bench_solver(c: &mut Criterion) {
         );
     }
 
+    let problem = Problem::without_prior(&quad, &cost);
     c.bench_function("ilqg/iteration", |b| {
         b.iter_custom(|n| {
             let mut total = Duration::ZERO;
-            let mut need_start = true;
-            for _ in 0..n {
-                if need_start {
-                    solver
-                        .start(&quad, &cost, &(), 0.0, &x0, Some(&hover))
-                        .expect("start");
+            let mut done = 0;
+            while done < n {
+                let mut session = solver.start(problem, &x0, Some(&hover)).expect("start");
+                while done < n {
+                    let t = Instant::now();
+                    let report = session.iterate().expect("iterate");
+                    total += t.elapsed();
+                    black_box(report.cost);
+                    done += 1;
+                    if report.termination.is_some() {
+                        break;
+                    }
                 }
-                let t = Instant::now();
-                let report = solver.iterate(&quad, &cost, &()).expect("iterate");
-                total += t.elapsed();
-                black_box(report.cost);
-                need_start = report.termination.is_some();
             }
             total
         })

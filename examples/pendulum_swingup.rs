@@ -10,7 +10,7 @@
 
 use nalgebra::{SVector, Vector2};
 use plato::dynamics::{Dynamics, Pendulum, PendulumParams};
-use plato::ilqg::{Ilqg, IlqgConfig, QuadraticCost};
+use plato::ilqg::{Ilqg, IlqgConfig, Problem, QuadraticCost};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pendulum = Pendulum::new(PendulumParams::default())?;
@@ -26,11 +26,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut solver = Ilqg::<2, 2, 1>::new(horizon, IlqgConfig::default())?;
     let x0 = Vector2::zeros();
 
-    let initial = solver.start(&pendulum, &cost, &(), 0.0, &x0, None)?;
+    // No KL prior (λ = 0); the session keeps the problem for every iteration.
+    let problem = Problem::without_prior(&pendulum, &cost);
+    let mut session = solver.start(problem, &x0, None)?;
+    let initial = session.solution().stats.initial_cost;
     println!("iteration   0: cost {initial:12.6}");
     let termination = loop {
-        let report = solver.iterate(&pendulum, &cost, &())?;
-        let stats = &solver.solution().stats;
+        let report = session.iterate()?;
+        let stats = &session.solution().stats;
         println!(
             "iteration {:3}: cost {:12.6}  step {:<9} regularisation {:.1e}",
             stats.iterations, report.cost, report.step, report.regularisation
@@ -39,8 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             break t;
         }
     };
-    solver.finish(&pendulum, &())?;
-    let sol = solver.solution();
+    let sol = session.finish();
     println!(
         "stopped: {termination:?} after {} iterations",
         sol.stats.iterations

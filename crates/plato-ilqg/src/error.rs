@@ -57,11 +57,6 @@ pub enum IlqgError {
         /// Regularisation reached.
         regularisation: f64,
     },
-    /// [`Ilqg::iterate`](crate::Ilqg::iterate) or
-    /// [`Ilqg::finish`](crate::Ilqg::finish) was called before
-    /// [`Ilqg::start`](crate::Ilqg::start).
-    #[error("the solver has not been started (call `start` or `solve` first)")]
-    NotStarted,
 }
 
 /// Shorthand for checking that a float lies in a range, with the error naming

@@ -15,7 +15,10 @@
 //! * the solver [`Ilqg`] (iLQR with Gauss–Newton expansions,
 //!   Levenberg–Marquardt regularisation, a projected-Newton box QP inside the
 //!   backward pass, a backtracking Armijo line search) returning a
-//!   [`Solution`] with its linear-Gaussian controller;
+//!   [`Solution`] with its linear-Gaussian controller: in one call
+//!   ([`Ilqg::solve`]) or step by step, a [`Problem`] (dynamics, cost, prior,
+//!   `λ`) being handed to [`Ilqg::start`] and the returned [`Session`]
+//!   iterated and finished;
 //! * the receding-horizon [`Mpc`] (shift warm start, iteration budget,
 //!   numerical-failure recovery that never yields NaN);
 //! * [`LinearGaussianController`] and the public [`box_qp`].
@@ -33,7 +36,7 @@
 //! ```
 //!
 //! with temperature `α` ([`IlqgConfig::temperature`], default 1), KL weight
-//! `λ >= 0` (an argument of every solve) and prior `p_t(u | x) = N(μ_p(x),
+//! `λ >= 0` (part of the [`Problem`], an argument of every solve) and prior `p_t(u | x) = N(μ_p(x),
 //! Σ_p)` on the knots where [`KlPrior::term`] returns one (`λ_t = λ` there, 0
 //! elsewhere). Around a nominal plan let the local Q-function be
 //! `Q(δx, δu) = ½ δuᵀ Quu δu + δuᵀ (Qu + Qux δx) + …`. For a Gaussian with
@@ -125,7 +128,7 @@
 //! ```
 //! use nalgebra::{SMatrix, SVector, Vector1, Vector2};
 //! use plato_dynamics::Dynamics;
-//! use plato_ilqg::{Ilqg, IlqgConfig, QuadraticCost};
+//! use plato_ilqg::{ActionPrior, Ilqg, IlqgConfig, Problem, QuadraticCost};
 //!
 //! #[derive(Clone)]
 //! struct DoubleIntegrator;
@@ -165,6 +168,18 @@
 //! assert!((end[0] - 1.0).abs() < 0.05);
 //! assert!(solution.controls.iter().all(|u| u[0].abs() <= 1.0));
 //! assert!(solution.stats.converged);
+//! let converged_cost = solution.stats.cost;
+//!
+//! // The same solve step by step, pulled towards a prior on the first
+//! // control, N(0.5, 0.1), with weight λ = 1: the session holds the problem,
+//! // so every iteration and the final `finish` see the same one.
+//! let prior = ActionPrior::new(Vector1::new(0.5), SMatrix::<f64, 1, 1>::new(0.1))?;
+//! let problem = Problem::new(&DoubleIntegrator, &cost, &prior, 1.0)?;
+//! let mut session = solver.start(problem, &Vector2::zeros(), None)?;
+//! while session.iterate()?.termination.is_none() {}
+//! let solution = session.finish(); // covariances and the KL statistic
+//! assert!(solution.stats.task_cost >= converged_cost - 1e-9);
+//! assert!(solution.stats.kl.is_finite());
 //! # Ok::<(), plato_ilqg::IlqgError>(())
 //! ```
 #![warn(missing_docs)]
@@ -176,6 +191,7 @@ pub mod cost;
 pub mod error;
 pub mod mpc;
 pub mod prior;
+pub mod problem;
 pub mod solver;
 
 pub use boxqp::{BoxQpSolution, box_qp};
@@ -190,4 +206,5 @@ pub use prior::{
     ActionPrior, KlPrior, LinearGaussianPrior, PriorFeedback, PriorTerm, gaussian_kl,
     prior_penalty, prior_penalty_expansion,
 };
-pub use solver::{Ilqg, IterationReport, Solution, SolveStats, Termination};
+pub use problem::Problem;
+pub use solver::{Ilqg, IterationReport, Session, Solution, SolveStats, Termination};

@@ -9,7 +9,8 @@ use crate::config::IlqgConfig;
 use crate::cost::Cost;
 use crate::error::{IlqgError, check_range};
 use crate::prior::KlPrior;
-use crate::solver::{Ilqg, Solution, SolveStats};
+use crate::problem::Problem;
+use crate::solver::{Ilqg, Session, Solution, SolveStats};
 
 /// How the last control knot is filled when the plan is shifted by one step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -185,8 +186,10 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
 
     /// Drops the cached dynamics Jacobians of the plan (kept so that a warm
     /// start from exactly the predicted state re-uses them). Results are
-    /// unchanged, only the next step is slower; useful to check the cache.
-    pub fn forget_derivatives(&mut self) {
+    /// unchanged, only the next step is slower: the unit tests check the
+    /// cache with it.
+    #[cfg(test)]
+    pub(crate) fn forget_derivatives(&mut self) {
         self.solver.invalidate_derivatives();
     }
 
@@ -253,13 +256,9 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
 
     /// Solves from the plan in the solver (`warm`) or from the nominal
     /// control.
-    #[allow(clippy::too_many_arguments)]
     fn attempt<D, C, P>(
         &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
-        lambda: f64,
+        problem: Problem<'_, D, C, P>,
         x0: &SVector<f64, NX>,
         warm: bool,
         reg: Option<f64>,
@@ -275,15 +274,12 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
             self.config.first_step_iterations
         });
         self.solver.reg_override = reg;
-        let result = if warm {
-            self.solver
-                .start_from_plan(dynamics, cost, prior, lambda, x0)
-                .and_then(|_| self.solver.run(dynamics, cost, prior))
+        let session = if warm {
+            self.solver.start_from_plan(problem, x0)
         } else {
-            self.solver
-                .start(dynamics, cost, prior, lambda, x0, None)
-                .and_then(|_| self.solver.run(dynamics, cost, prior))
+            self.solver.start(problem, x0, None)
         };
+        let result = session.and_then(Session::run).map(|_| ());
         self.solver.budget_override = None;
         self.solver.reg_override = None;
         result?;
@@ -324,10 +320,12 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
         if had_plan {
             self.shift(nominal);
         }
-        let inputs_ok = lambda.is_finite() && lambda >= 0.0 && x0.iter().all(|v| v.is_finite());
+        let problem = Problem::new(dynamics, cost, prior, lambda)
+            .ok()
+            .filter(|_| x0.iter().all(|v| v.is_finite()));
         let mut recovery = None;
         let mut solved = false;
-        if inputs_ok {
+        if let Some(problem) = problem {
             let reg = Some(self.config.recovery_regularisation);
             let ladder: [(bool, Option<f64>, Option<Recovery>); 3] = if had_plan {
                 [
@@ -349,10 +347,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
                     // last good one for the shifted-plan fallback.
                     self.backup.copy_from(&self.solver.sol);
                 }
-                if self
-                    .attempt(dynamics, cost, prior, lambda, x0, warm, reg)
-                    .is_ok()
-                {
+                if self.attempt(problem, x0, warm, reg).is_ok() {
                     recovery = rec;
                     solved = true;
                     break;
@@ -414,3 +409,6 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

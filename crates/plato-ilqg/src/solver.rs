@@ -10,17 +10,21 @@ use crate::config::IlqgConfig;
 use crate::controller::LinearGaussianController;
 use crate::cost::{Cost, StageExpansion, TerminalExpansion};
 use crate::error::IlqgError;
+use crate::prior::{KlPrior, gaussian_kl, spd_inverse};
+use crate::problem::Problem;
+
 mod backward;
 mod forward;
-use backward::Backward;
+mod session;
 
-use crate::prior::{KlPrior, gaussian_kl, spd_inverse};
+use backward::Backward;
+pub use session::Session;
 
 /// Why a solve stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Termination {
-    /// Not finished yet (stepwise use through [`Ilqg::iterate`]).
+    /// Not finished yet (stepwise use through [`Session::iterate`]).
     Running,
     /// An accepted step improved the objective by less than the cost
     /// tolerance.
@@ -127,7 +131,7 @@ impl SolveStats {
     }
 }
 
-/// What one [`Ilqg::iterate`] call did.
+/// What one [`Session::iterate`] call did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IterationReport {
     /// Objective after the iteration.
@@ -253,14 +257,12 @@ pub struct Ilqg<const NX: usize, const NDX: usize, const NU: usize> {
     pub(crate) jac_valid: Vec<bool>,
     // Scalars of the current solve.
     x0: SVector<f64, NX>,
-    lambda: f64,
     cost: f64,
     task_cost: f64,
     t_task_cost: f64,
     reg: f64,
     dv1: f64,
     dv2: f64,
-    started: Option<Instant>,
     pub(crate) budget_override: Option<usize>,
     pub(crate) reg_override: Option<f64>,
 }
@@ -303,14 +305,12 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             t_derivatives: false,
             jac_valid: vec![false; t],
             x0: SVector::zeros(),
-            lambda: 0.0,
             cost: f64::INFINITY,
             task_cost: f64::INFINITY,
             t_task_cost: f64::INFINITY,
             reg: 0.0,
             dv1: 0.0,
             dv2: 0.0,
-            started: None,
             budget_override: None,
             reg_override: None,
         })
@@ -335,7 +335,8 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
 
     /// The current plan (the last solution, or the plan being improved in
     /// stepwise use). Covariances and `stats.kl` are updated by
-    /// [`finish`](Self::finish) (which [`solve`](Self::solve) calls).
+    /// [`Session::finish`] (which [`Session::run`] and
+    /// [`solve`](Self::solve) call).
     pub fn solution(&self) -> &Solution<NX, NDX, NU> {
         &self.sol
     }
@@ -343,6 +344,10 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     /// Solves from `x0`, starting from `initial_controls` (length `T`,
     /// clamped into the box) or, if `None`, from the dynamics' nominal
     /// control at every knot. `lambda >= 0` weights the KL prior.
+    ///
+    /// The same as [`Problem::new`] followed by
+    /// [`start`](Self::start) and [`Session::run`]; use those to watch or
+    /// stop the iterations.
     ///
     /// Returns the plan, its controller and statistics. Errors: invalid
     /// arguments, a non-finite initial rollout, a backward pass that fails in
@@ -364,130 +369,8 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         C: Cost<NX, NDX, NU> + ?Sized,
         P: KlPrior<NX, NDX, NU> + ?Sized,
     {
-        self.start(dynamics, cost, prior, lambda, x0, initial_controls)?;
-        self.run(dynamics, cost, prior)?;
-        Ok(&self.sol)
-    }
-
-    /// Iterates until a termination criterion, then [`finish`](Self::finish)es.
-    pub(crate) fn run<D, C, P>(
-        &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
-    ) -> Result<(), IlqgError>
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: Cost<NX, NDX, NU> + ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        while self.sol.stats.termination == Termination::Running {
-            self.iterate(dynamics, cost, prior)?;
-        }
-        self.finish(dynamics, prior)
-    }
-
-    fn check_start_args(&self, lambda: f64, x0: &SVector<f64, NX>) -> Result<(), IlqgError> {
-        crate::error::check_range("lambda", lambda, lambda >= 0.0, ">= 0 and finite")?;
-        if !x0.iter().all(|v| v.is_finite()) {
-            return Err(IlqgError::NonFiniteInitialState);
-        }
-        Ok(())
-    }
-
-    /// Stepwise use: sets up a solve (validates the arguments and rolls out
-    /// the initial controls, see [`solve`](Self::solve)) and returns the
-    /// initial objective. Then call [`iterate`](Self::iterate) with the same
-    /// dynamics, cost and prior, and [`finish`](Self::finish).
-    #[allow(clippy::too_many_arguments)]
-    pub fn start<D, C, P>(
-        &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
-        lambda: f64,
-        x0: &SVector<f64, NX>,
-        initial_controls: Option<&[SVector<f64, NU>]>,
-    ) -> Result<f64, IlqgError>
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: Cost<NX, NDX, NU> + ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        self.check_start_args(lambda, x0)?;
-        if let Some(us) = initial_controls {
-            if us.len() != self.horizon {
-                return Err(IlqgError::LengthMismatch {
-                    field: "initial_controls",
-                    expected: self.horizon,
-                    got: us.len(),
-                });
-            }
-            if let Some(t) = us.iter().position(|u| !u.iter().all(|v| v.is_finite())) {
-                return Err(IlqgError::NonFinite {
-                    stage: "initial controls",
-                    knot: t,
-                });
-            }
-            self.sol.controls.copy_from_slice(us);
-        } else {
-            let nominal = dynamics.nominal_control();
-            self.sol.controls.fill(nominal);
-        }
-        for u in self.sol.controls.iter_mut() {
-            *u = dynamics.clamp_control(u);
-        }
-        self.sol.gains.fill(SMatrix::zeros());
-        self.sol.feedforward.fill(SVector::zeros());
-        self.jac_valid.fill(false);
-        self.start_from_plan(dynamics, cost, prior, lambda, x0)
-    }
-
-    /// Starts from the plan held in `self.sol` (controls, states, gains):
-    /// the initial rollout is `u_t = ū_t + K_t (x_t ⊖ x̄_t)`, clamped.
-    pub(crate) fn start_from_plan<D, C, P>(
-        &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
-        lambda: f64,
-        x0: &SVector<f64, NX>,
-    ) -> Result<f64, IlqgError>
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: Cost<NX, NDX, NU> + ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        self.check_start_args(lambda, x0)?;
-        self.started = None;
-        self.x0 = *x0;
-        self.lambda = lambda;
-        self.has_backward = false;
-        self.sol.stats.rollouts = 0;
-        self.sol.stats.jacobian_evaluations = 0;
-        let (total, bad) = self.forward(dynamics, cost, prior, 0.0, true);
-        if let Some(knot) = bad {
-            self.sol.stats = SolveStats::new();
-            return Err(IlqgError::NonFinite {
-                stage: "initial rollout",
-                knot,
-            });
-        }
-        let (rollouts, jacobians) = (self.sol.stats.rollouts, self.sol.stats.jacobian_evaluations);
-        self.accept_trial(total);
-        self.reg = self
-            .reg_override
-            .unwrap_or(self.config.regularisation.initial);
-        let mut stats = SolveStats::new();
-        stats.rollouts = rollouts;
-        stats.jacobian_evaluations = jacobians;
-        stats.initial_cost = total;
-        stats.cost = total;
-        stats.task_cost = self.task_cost;
-        stats.regularisation = self.reg;
-        self.sol.stats = stats;
-        self.started = Some(Instant::now());
-        Ok(total)
+        let problem = Problem::new(dynamics, cost, prior, lambda)?;
+        self.start(problem, x0, initial_controls)?.run()
     }
 
     /// Shifts the cached Jacobians along with a plan shifted by one knot.
@@ -554,35 +437,29 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         }
     }
 
-    /// One iteration: backward pass (retried with more regularisation while
-    /// `Quu` is not positive definite), convergence tests, then the
-    /// backtracking line search. After the solve has stopped it does
-    /// nothing and returns the final report.
-    pub fn iterate<D, C, P>(
+    /// One iteration of [`Session::iterate`] (see there) of the solve
+    /// started at `started`.
+    fn iterate<D, C, P>(
         &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
+        problem: &Problem<'_, D, C, P>,
+        started: Instant,
     ) -> Result<IterationReport, IlqgError>
     where
         D: Dynamics<NX, NDX, NU> + ?Sized,
         C: Cost<NX, NDX, NU> + ?Sized,
         P: KlPrior<NX, NDX, NU> + ?Sized,
     {
-        let Some(started) = self.started else {
-            return Err(IlqgError::NotStarted);
-        };
         if self.sol.stats.termination != Termination::Running {
             return Ok(self.report());
         }
         if !self.derivatives {
             // The nominal plan came from a simulation-only trial (possible
             // after `set_config` raised the budget): differentiate it now.
-            self.nominal_derivatives(dynamics, cost, prior);
+            self.nominal_derivatives(problem);
         }
         // Backward pass, raising the regularisation until it factors.
         loop {
-            match self.backward(dynamics) {
+            match self.backward(problem.dynamics) {
                 Backward::Ok => break,
                 Backward::NonFinite(knot) => {
                     self.stop(Termination::NumericalFailure);
@@ -649,7 +526,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         let last_iteration = self.sol.stats.iterations >= self.max_iterations();
         let mut fused = !last_iteration;
         while alpha >= ls.min_step {
-            let (trial, bad) = self.forward(dynamics, cost, prior, alpha, fused);
+            let (trial, bad) = self.forward(problem, alpha, fused);
             let trial_fused = fused;
             fused = false;
             expected = -(alpha * self.dv1 + 0.5 * alpha * alpha * self.dv2);
@@ -669,7 +546,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             Some((alpha, trial, actual, trial_fused)) => {
                 let converged = actual <= tolerance;
                 if !trial_fused && !last_iteration && !converged {
-                    self.trial_derivatives(dynamics, cost, prior);
+                    self.trial_derivatives(problem);
                     self.t_derivatives = true;
                 }
                 self.accept_trial(trial);
@@ -709,23 +586,25 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         Ok(self.report())
     }
 
-    /// Computes the controller covariances `Σ_t = (α + λ_t) Q̃uu,t⁻¹` and the
-    /// KL statistic of the current plan. `Q̃uu` is the unregularised control
-    /// Hessian of the last backward pass, prior precision included; if it is
-    /// not positive definite (non-convex costs), the regularised one is used.
-    pub fn finish<D, P>(&mut self, dynamics: &D, prior: &P) -> Result<(), IlqgError>
+    /// Covariances and KL statistic of the current plan: the work of
+    /// [`Session::finish`] (see there).
+    fn finish<D, C, P>(&mut self, problem: &Problem<'_, D, C, P>)
     where
         D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: ?Sized,
         P: KlPrior<NX, NDX, NU> + ?Sized,
     {
-        if self.started.is_none() {
-            return Err(IlqgError::NotStarted);
-        }
+        let &Problem {
+            dynamics,
+            prior,
+            lambda,
+            ..
+        } = problem;
         let alpha = self.config.temperature;
         let mut kl = 0.0;
         for t in 0..self.horizon {
             let term = prior.term(t);
-            let weight = alpha + if term.is_some() { self.lambda } else { 0.0 };
+            let weight = alpha + if term.is_some() { lambda } else { 0.0 };
             let cov = if !self.has_backward || weight == 0.0 {
                 SMatrix::zeros()
             } else {
@@ -744,7 +623,6 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         self.sol.stats.cost = self.cost;
         self.sol.stats.task_cost = self.task_cost;
         self.sol.stats.regularisation = self.reg;
-        Ok(())
     }
 
     fn gradient_measure(&self) -> f64 {

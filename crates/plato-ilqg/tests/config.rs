@@ -2,7 +2,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector2};
 use plato_ilqg::{
-    ActionPrior, Ilqg, IlqgConfig, IlqgError, LinearGaussianPrior, QuadraticCost,
+    ActionPrior, Ilqg, IlqgConfig, IlqgError, LinearGaussianPrior, Problem, QuadraticCost,
     RegularisationKind,
 };
 
@@ -212,8 +212,25 @@ fn bad_arguments_are_errors_not_panics() {
         })
     ));
     let mut solver = Ilqg::<2, 2, 1>::new(10, IlqgConfig::default()).unwrap();
-    assert_eq!(solver.iterate(&sys, &cost, &()), Err(IlqgError::NotStarted));
+    // λ is validated where the problem is built.
+    for lambda in [-1.0, f64::NAN, f64::INFINITY] {
+        assert!(matches!(
+            Problem::new(&sys, &cost, &(), lambda),
+            Err(IlqgError::InvalidParameter {
+                field: "lambda",
+                ..
+            })
+        ));
+    }
     let x0 = Vector2::zeros();
+    // A failed start returns no session (nothing to iterate).
+    let problem = Problem::without_prior(&sys, &cost);
+    assert_eq!(
+        solver
+            .start(problem, &Vector2::new(0.0, f64::INFINITY), None)
+            .unwrap_err(),
+        IlqgError::NonFiniteInitialState
+    );
     let short = vec![SVector::<f64, 1>::zeros(); 3];
     assert_eq!(
         solver

@@ -3,8 +3,8 @@
 
 use nalgebra::{SMatrix, SVector};
 use plato_ilqg::{
-    ActionPrior, Ilqg, IlqgConfig, LinearGaussianPrior, QuadraticCost, RegularisationConfig,
-    Termination,
+    ActionPrior, Ilqg, IlqgConfig, LinearGaussianPrior, Problem, QuadraticCost,
+    RegularisationConfig, Termination,
 };
 use proptest::prelude::*;
 
@@ -325,10 +325,23 @@ fn termination_reports_max_iterations_and_stepwise_use_matches_solve() {
         .clone();
     assert_eq!(sol.stats.termination, Termination::MaxIterations);
     assert!(!sol.stats.converged);
-    let initial = solver.start(&sys, &cost, &(), 0.0, &x0, None).unwrap();
-    assert_eq!(initial, sol.stats.initial_cost);
-    let report = solver.iterate(&sys, &cost, &()).unwrap();
+    let mut session = solver
+        .start(Problem::without_prior(&sys, &cost), &x0, None)
+        .unwrap();
+    assert_eq!(
+        session.solution().stats.initial_cost,
+        sol.stats.initial_cost
+    );
+    assert_eq!(session.problem().lambda(), 0.0);
+    let report = session.iterate().unwrap();
     assert_eq!(report.termination, Some(Termination::MaxIterations));
-    solver.finish(&sys, &()).unwrap();
+    // Once stopped, iterating again changes nothing.
+    assert_eq!(session.iterate().unwrap(), report);
+    assert_eq!(session.finish(), &sol);
     assert_eq!(solver.solution(), &sol);
+    // `run` is the rest of `solve`.
+    let session = solver
+        .start(Problem::without_prior(&sys, &cost), &x0, None)
+        .unwrap();
+    assert_eq!(session.run().unwrap(), &sol);
 }

@@ -6,7 +6,8 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use plato_dynamics::quadrotor::{position, state_at_rest, velocity};
 use plato_dynamics::{Dynamics, Quadrotor};
 use plato_ilqg::{
-    ActionPrior, Cost, IlqgError, Mpc, MpcConfig, Recovery, StageExpansion, TerminalExpansion,
+    ActionPrior, Cost, IlqgError, Mpc, MpcConfig, Problem, Recovery, StageExpansion,
+    TerminalExpansion,
 };
 
 use crate::quadrotor::{QuadCost, T, point_to_point_cost, quad};
@@ -73,50 +74,10 @@ fn warm_start_reuses_the_previous_plan_and_reset_drops_it() {
     assert_eq!(again.stats, cold_step.stats);
 }
 
-#[test]
-fn jacobian_reuse_on_the_predicted_state_is_exact() {
-    let quad = quad();
-    let cost = point_to_point_cost(&quad, &goal());
-    // Budget 3: the solve often converges early, leaving differentiated plans.
-    let cfg = MpcConfig {
-        iterations_per_step: 3,
-        ..Default::default()
-    };
-    let mut a = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
-    let mut x = state_at_rest(&Vector3::zeros());
-    let mut reused = 0;
-    let (mut steps, mut disturbed) = (0, 0);
-    for _ in 0..30 {
-        let mut b = a.clone();
-        b.forget_derivatives();
-        let sa = a.step(&quad, &cost, &(), 0.0, &x);
-        let sb = b.step(&quad, &cost, &(), 0.0, &x);
-        assert_eq!(sa.mean, sb.mean);
-        assert_eq!(sa.covariance, sb.covariance);
-        assert_eq!(sa.gain, sb.gain);
-        assert_eq!(sa.stats.cost, sb.stats.cost);
-        assert_eq!(a.planned_states(), b.planned_states());
-        assert!(sa.stats.jacobian_evaluations <= sb.stats.jacobian_evaluations);
-        reused += sb.stats.jacobian_evaluations - sa.stats.jacobian_evaluations;
-        // Every third step a disturbance: the measured state differs from
-        // the prediction and nothing may be re-used (regression: knot 0 used
-        // to re-use the stale prediction).
-        let disturbance = if steps % 3 == 2 { 2.0 } else { 0.0 };
-        x = quad.step(
-            &x,
-            &(sa.mean + SVector::<f64, 4>::new(disturbance, -disturbance, 0.0, 0.0)),
-        );
-        steps += 1;
-        if disturbance > 0.0 {
-            disturbed += 1;
-        }
-    }
-    assert!(reused > 0 && disturbed > 0 && steps == 30);
-}
-
-/// A warm start from a disturbed state equals a warm start whose plan never
-/// had derivatives: the initial rollout starts at the measured state with the
-/// shifted feedback, `u_0 = ū_0 + K_0 (x_0 ⊖ x̄_0)`.
+/// A warm start from a disturbed state starts its initial rollout at the
+/// measured state with the shifted feedback, `u_0 = ū_0 + K_0 (x_0 ⊖ x̄_0)`.
+/// (That it equals a warm start whose plan never had derivatives, i.e. that
+/// no stale Jacobian is re-used, is a unit test of `mpc`.)
 #[test]
 fn warm_start_from_a_disturbed_state_uses_the_measured_state() {
     let quad = quad();
@@ -134,12 +95,8 @@ fn warm_start_from_a_disturbed_state_uses_the_measured_state() {
     let mut x1 = predicted;
     x1[0] += 0.05; // 5 cm off in x
     x1[8] -= 0.2; // 0.2 m/s off in y velocity
-    let mut fresh = mpc.clone();
-    fresh.forget_derivatives();
     let a = mpc.step(&quad, &cost, &(), 0.0, &x1);
-    let b = fresh.step(&quad, &cost, &(), 0.0, &x1);
-    assert_eq!(a.mean, b.mean);
-    assert_eq!(a.stats, b.stats);
+    assert!(a.recovery.is_none());
     assert_eq!(mpc.planned_states()[0], x1);
     // The initial rollout's first control is the shifted feedback law at x1.
     let expected = quad.clamp_control(&(u1 + gain1 * quad.difference(&predicted, &x1)));
@@ -147,10 +104,10 @@ fn warm_start_from_a_disturbed_state_uses_the_measured_state() {
     let mut solver = plato_ilqg::Ilqg::<13, 12, 4>::new(T, cfg.solver).unwrap();
     let mut init = mpc.planned_controls().to_vec();
     init[0] = expected;
-    solver
-        .start(&quad, &cost, &(), 0.0, &x1, Some(&init))
+    let session = solver
+        .start(Problem::without_prior(&quad, &cost), &x1, Some(&init))
         .unwrap();
-    assert_eq!(solver.solution().controls[0], expected);
+    assert_eq!(session.solution().controls[0], expected);
 }
 
 #[test]

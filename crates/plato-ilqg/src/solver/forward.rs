@@ -7,6 +7,7 @@ use plato_dynamics::Dynamics;
 use super::Ilqg;
 use crate::cost::Cost;
 use crate::prior::{KlPrior, prior_penalty, prior_penalty_expansion};
+use crate::problem::Problem;
 
 impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     /// Rolls out `u_t = clamp(ū_t + α k_t + K_t (x_t ⊖ x̄_t))` into the trial
@@ -19,9 +20,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     /// dynamics are deterministic, so this is exact.
     pub(super) fn forward<D, C, P>(
         &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
+        problem: &Problem<'_, D, C, P>,
         alpha: f64,
         fused: bool,
     ) -> (f64, Option<usize>)
@@ -30,9 +29,14 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         C: Cost<NX, NDX, NU> + ?Sized,
         P: KlPrior<NX, NDX, NU> + ?Sized,
     {
+        let &Problem {
+            dynamics,
+            cost,
+            prior,
+            lambda,
+        } = problem;
         let lower = dynamics.control_lower();
         let upper = dynamics.control_upper();
-        let lambda = self.lambda;
         let mut total: f64 = 0.0;
         let mut task = 0.0;
         let mut jacobians = 0;
@@ -112,13 +116,18 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     }
 
     /// Derivatives of the trial plan (after a simulation-only trial).
-    pub(super) fn trial_derivatives<D, C, P>(&mut self, dynamics: &D, cost: &C, prior: &P)
+    pub(super) fn trial_derivatives<D, C, P>(&mut self, problem: &Problem<'_, D, C, P>)
     where
         D: Dynamics<NX, NDX, NU> + ?Sized,
         C: Cost<NX, NDX, NU> + ?Sized,
         P: KlPrior<NX, NDX, NU> + ?Sized,
     {
-        let lambda = self.lambda;
+        let &Problem {
+            dynamics,
+            cost,
+            prior,
+            lambda,
+        } = problem;
         for t in 0..self.horizon {
             let x = self.t_states[t];
             let u = self.t_controls[t];
@@ -134,7 +143,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     }
 
     /// Derivatives of the nominal plan, in place.
-    pub(super) fn nominal_derivatives<D, C, P>(&mut self, dynamics: &D, cost: &C, prior: &P)
+    pub(super) fn nominal_derivatives<D, C, P>(&mut self, problem: &Problem<'_, D, C, P>)
     where
         D: Dynamics<NX, NDX, NU> + ?Sized,
         C: Cost<NX, NDX, NU> + ?Sized,
@@ -142,7 +151,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     {
         self.t_states.copy_from_slice(&self.sol.states);
         self.t_controls.copy_from_slice(&self.sol.controls);
-        self.trial_derivatives(dynamics, cost, prior);
+        self.trial_derivatives(problem);
         let (cost_value, task) = (self.cost, self.task_cost);
         self.t_task_cost = task;
         self.t_derivatives = true;
