@@ -3,8 +3,13 @@
 /// Everything that can go wrong when configuring or running the solver.
 ///
 /// The enum is small and `Copy`; every variant says where the problem is
-/// (field name and allowed range, knot index, stage of the algorithm).
+/// (field name and allowed range, knot index, stage of the algorithm). No
+/// variant wraps another error (every failure is detected here), so
+/// [`source`](std::error::Error::source) is always `None`. The enum is
+/// `#[non_exhaustive]`: matches outside this crate need a wildcard arm, so
+/// that variants can be added without breaking them.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IlqgError {
     /// A configuration field or argument is outside its allowed range (or not
     /// finite).
