@@ -453,8 +453,10 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             return Ok(self.report());
         }
         if !self.derivatives {
-            // The nominal plan came from a simulation-only trial (possible
-            // after `set_config` raised the budget): differentiate it now.
+            // The nominal plan came from a simulation-only trial. Within a
+            // session that trial was the last budgeted iteration (the
+            // session's exclusive borrow keeps `set_config` out), so this is
+            // a safeguard: differentiate the plan now.
             self.nominal_derivatives(problem);
         }
         // Backward pass, raising the regularisation until it factors.
