@@ -3,8 +3,13 @@
 /// Everything that can go wrong when configuring or running the solver.
 ///
 /// The enum is small and `Copy`; every variant says where the problem is
-/// (field name and allowed range, knot index, stage of the algorithm).
+/// (field name and allowed range, knot index, stage of the algorithm). No
+/// variant wraps another error (every failure is detected here), so
+/// [`source`](std::error::Error::source) is always `None`. The enum is
+/// `#[non_exhaustive]`: matches outside this crate need a wildcard arm, so
+/// that variants can be added without breaking them.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IlqgError {
     /// A configuration field or argument is outside its allowed range (or not
     /// finite).
@@ -57,11 +62,6 @@ pub enum IlqgError {
         /// Regularisation reached.
         regularisation: f64,
     },
-    /// [`Ilqg::iterate`](crate::Ilqg::iterate) or
-    /// [`Ilqg::finish`](crate::Ilqg::finish) was called before
-    /// [`Ilqg::start`](crate::Ilqg::start).
-    #[error("the solver has not been started (call `start` or `solve` first)")]
-    NotStarted,
 }
 
 /// Shorthand for checking that a float lies in a range, with the error naming
