@@ -14,8 +14,10 @@ use rand::SeedableRng;
 use robot::{ForestCost, ForestSettings, ForestTask, OBS_DIM, PointMass, State};
 
 fn tiny_loop() -> LoopConfig<TrainConfig> {
-    let mut teacher = TeacherConfig::default();
-    teacher.horizon = 10;
+    let mut teacher = TeacherConfig {
+        horizon: 10,
+        ..TeacherConfig::default()
+    };
     teacher.mpc.solver.temperature = 0.02;
     LoopConfig {
         iterations: 2,
@@ -75,7 +77,11 @@ fn plato_and_dagger_train_the_point_mass_drone() {
     let records = trainer.run(&mut ()).expect("trains");
     assert_eq!(records[0].learner_fraction, 0.0, "β = 1 at iteration 0");
     assert_eq!(records[1].learner_fraction, 1.0, "β = 0 afterwards");
-    assert!(trainer.state().is_some_and(|x| x.iter().all(|v| v.is_finite())));
+    assert!(
+        trainer
+            .state()
+            .is_some_and(|x| x.iter().all(|v| v.is_finite()))
+    );
 }
 
 #[test]
@@ -133,15 +139,19 @@ fn the_robot_cost_gradient_matches_finite_differences() {
         for k in 0..4 {
             let mut dx = SMatrix::<f64, 4, 1>::zeros();
             dx[k] = h;
-            let fd = (cost.stage_cost(0, &(x + dx), &u) - cost.stage_cost(0, &(x - dx), &u))
-                / (2.0 * h);
-            assert!((fd - e.lx[k]).abs() < 1e-5 * (1.0 + fd.abs()), "lx[{k}] {fd} vs {}", e.lx[k]);
+            let fd =
+                (cost.stage_cost(0, &(x + dx), &u) - cost.stage_cost(0, &(x - dx), &u)) / (2.0 * h);
+            assert!(
+                (fd - e.lx[k]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "lx[{k}] {fd} vs {}",
+                e.lx[k]
+            );
         }
         for k in 0..2 {
             let mut du = SVector::<f64, 2>::zeros();
             du[k] = h;
-            let fd = (cost.stage_cost(0, &x, &(u + du)) - cost.stage_cost(0, &x, &(u - du)))
-                / (2.0 * h);
+            let fd =
+                (cost.stage_cost(0, &x, &(u + du)) - cost.stage_cost(0, &x, &(u - du))) / (2.0 * h);
             assert!((fd - e.lu[k]).abs() < 1e-6, "lu[{k}]");
         }
     }

@@ -150,10 +150,14 @@ fn main() -> ExitCode {
             .collect();
         handles
             .into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err(AlgoError::Component {
-                component: "custom_robot",
-                message: "a training thread panicked".into(),
-            })))
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(AlgoError::Component {
+                        component: "custom_robot",
+                        message: "a training thread panicked".into(),
+                    })
+                })
+            })
             .collect()
     });
     let mut records = Vec::new();
@@ -184,6 +188,10 @@ fn main() -> ExitCode {
         }
         println!();
     }
-    println!("{} runs in {:.1} s", jobs.len(), started.elapsed().as_secs_f64());
+    println!(
+        "{} runs in {:.1} s",
+        jobs.len(),
+        started.elapsed().as_secs_f64()
+    );
     ExitCode::SUCCESS
 }

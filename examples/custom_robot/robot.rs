@@ -419,8 +419,8 @@ impl Task<4, 4, 2> for ForestTask {
         out[2] = x[3] + sigma * normal(rng);
         let p = Vector2::new(x[0], x[1]);
         for (b, o) in out[3..].iter_mut().enumerate() {
-            let angle = -std::f64::consts::FRAC_PI_2
-                + std::f64::consts::PI * b as f64 / (BEAMS - 1) as f64;
+            let angle =
+                -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * b as f64 / (BEAMS - 1) as f64;
             let dir = Vector2::new(angle.cos(), angle.sin());
             let range = (self.forest.ray(&p, &dir) + sigma * normal(rng)).clamp(0.0, MAX_RANGE);
             *o = range / MAX_RANGE;
@@ -459,7 +459,11 @@ impl Task<4, 4, 2> for ForestTask {
         out[8 + 3] = 1.0;
     }
 
-    fn evaluation_flight(&self, _iteration: usize, flight: usize) -> Result<(Self, u64), AlgoError> {
+    fn evaluation_flight(
+        &self,
+        _iteration: usize,
+        flight: usize,
+    ) -> Result<(Self, u64), AlgoError> {
         // The same fresh forests at every iteration (common random numbers).
         let world = self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (flight as u64 + 1);
         let mut task = ForestTask::new(world, self.settings);

@@ -365,8 +365,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> DiagnosticsState<NX, ND
                         return;
                     }
                     let cost = s.task.cost(s.state);
-                    if let Some((r, _)) = self.reference(s.task.dynamics(), &cost, s.state, false)
-                    {
+                    if let Some((r, _)) = self.reference(s.task.dynamics(), &cost, s.state, false) {
                         self.tally.learner_own_samples += 1;
                         self.tally.learner_own_gap += (s.action_mean - r).norm();
                     }

@@ -184,5 +184,9 @@ where
         times.push(o.time_s);
         dists.push(o.distance_m);
     }
-    Ok(EvalReport::from_flights(times, dists, cap_steps as f64 * dt))
+    Ok(EvalReport::from_flights(
+        times,
+        dists,
+        cap_steps as f64 * dt,
+    ))
 }

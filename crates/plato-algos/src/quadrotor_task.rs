@@ -3,8 +3,8 @@
 //! [`Task`].
 
 use nalgebra::Vector3;
-use plato_dynamics::{Dynamics, Quadrotor};
 use plato_dynamics::quadrotor::{self, State};
+use plato_dynamics::{Dynamics, Quadrotor};
 use plato_world::{ProprioceptiveNoise, Scene};
 
 use crate::config::{ObservationKind, TrainerConfig};
@@ -206,10 +206,7 @@ impl Task<13, 12, 4> for QuadrotorTask {
     }
 
     fn start(&mut self, rng: &mut TaskRng) -> Result<State, AlgoError> {
-        self.command = self
-            .active
-            .commands
-            .map(|c| CommandState::sample(&c, rng));
+        self.command = self.active.commands.map(|c| CommandState::sample(&c, rng));
         let x = safe_state_near(
             self.scene.as_ref(),
             0.0,

@@ -184,11 +184,7 @@ pub trait Task<const NX: usize, const NDX: usize, const NU: usize> {
     ///
     /// # Errors
     /// If the flight's task cannot be built.
-    fn evaluation_flight(
-        &self,
-        iteration: usize,
-        flight: usize,
-    ) -> Result<(Self, u64), AlgoError>
+    fn evaluation_flight(&self, iteration: usize, flight: usize) -> Result<(Self, u64), AlgoError>
     where
         Self: Sized;
 

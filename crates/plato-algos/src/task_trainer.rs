@@ -461,11 +461,7 @@ where
         let wall_time_s = c.started.elapsed().as_secs_f64();
         let n = tally.steps.max(1) as f64;
         let mean = |sum: f64, count: usize| {
-            if count > 0 {
-                sum / count as f64
-            } else {
-                0.0
-            }
+            if count > 0 { sum / count as f64 } else { 0.0 }
         };
         Ok(IterationRecord {
             method: self.method.name(),

@@ -77,9 +77,9 @@ where
                 TaskRng::seed_from_u64(derive(self.seed, Stream::Command, c as u64 + 1, 0));
             self.start_flight()?;
             let prior = match gps_lambda {
-                Some(lambda) if lambda > 0.0 && self.fits > 0 => self
-                    .linearise(&self.episodes[c])?
-                    .map(|p| (p, lambda)),
+                Some(lambda) if lambda > 0.0 && self.fits > 0 => {
+                    self.linearise(&self.episodes[c])?.map(|p| (p, lambda))
+                }
                 _ => None,
             };
             let mut rollout = Rollout {
