@@ -71,10 +71,7 @@ pub fn learner(seed: u64) -> Result<GaussianMlp<2>, AlgoError> {
             ..MlpConfig::default()
         },
     )
-    .map_err(|e| AlgoError::Component {
-        component: "plato-policy",
-        message: e.to_string(),
-    })
+    .map_err(|e| AlgoError::component("plato-policy", e))
 }
 
 /// Trains `method` on seed `seed`; one record per iteration.
@@ -152,10 +149,10 @@ fn main() -> ExitCode {
             .into_iter()
             .map(|h| {
                 h.join().unwrap_or_else(|_| {
-                    Err(AlgoError::Component {
-                        component: "custom_robot",
-                        message: "a training thread panicked".into(),
-                    })
+                    Err(AlgoError::component_message(
+                        "custom_robot",
+                        "a training thread panicked",
+                    ))
                 })
             })
             .collect()
@@ -186,7 +183,15 @@ fn main() -> ExitCode {
             let (c, cs) = mean_std(&crashes);
             println!("{name:<18} {i:>4} {m:>8.1} ± {s:<5.1} {c:>14.2} ± {cs:<5.2}");
         }
-        println!();
+        let all: Vec<f64> = records
+            .iter()
+            .filter(|r| r.method == name)
+            .map(|r| r.training_crashes as f64)
+            .collect();
+        println!(
+            "{name:<18} training crashes per iteration, mean over all: {:.2}\n",
+            mean_std(&all).0
+        );
     }
     println!(
         "{} runs in {:.1} s",

@@ -403,11 +403,11 @@ impl Task<4, 4, 2> for ForestTask {
 
     fn observe(&self, x: &State, rng: &mut TaskRng, out: &mut [f64]) -> Result<(), AlgoError> {
         if out.len() != OBS_DIM {
-            return Err(AlgoError::InvalidConfig {
-                field: "observation length".into(),
-                value: out.len().to_string(),
-                expected: OBS_DIM.to_string(),
-            });
+            return Err(AlgoError::config(
+                "ForestTask::observe(out.len())",
+                out.len(),
+                OBS_DIM.to_string(),
+            ));
         }
         let sigma = if self.noisy {
             self.settings.observation_noise

@@ -247,7 +247,7 @@ impl TeacherConfig {
         )?;
         self.lambda_adaptation.validate()?;
         self.mpc.validate().map_err(|e| {
-            AlgoError::config("TeacherConfig::mpc", e, "a valid plato_ilqg::MpcConfig")
+            AlgoError::rejected("TeacherConfig::mpc", e, "a valid plato_ilqg::MpcConfig")
         })
     }
 }
@@ -467,7 +467,7 @@ fn validate_world(world: &WorldConfig, field: &str) -> Result<(), AlgoError> {
         WorldConfig::Canyon(c) => c.validate(),
         WorldConfig::Switching(c) => c.validate(),
     };
-    checked.map_err(|e| AlgoError::config(field, e, "a valid WorldConfig"))
+    checked.map_err(|e| AlgoError::rejected(field, e, "a valid WorldConfig"))
 }
 
 /// Default Adam-step budget of each refit ([`TrainConfig::step_budget`]):
@@ -646,7 +646,7 @@ impl TrainerConfig {
         match &self.observation {
             ObservationKind::Sensor(s) => {
                 s.build().map_err(|e| {
-                    AlgoError::config("TrainerConfig::observation", e, "a valid SensorConfig")
+                    AlgoError::rejected("TrainerConfig::observation", e, "a valid SensorConfig")
                 })?;
             }
             ObservationKind::FullState(m) => m.validate()?,
@@ -656,10 +656,10 @@ impl TrainerConfig {
         self.noise.validate()?;
         self.policy
             .validate()
-            .map_err(|e| AlgoError::config("TrainerConfig::policy", e, "a valid MlpConfig"))?;
-        self.training
-            .validate()
-            .map_err(|e| AlgoError::config("TrainerConfig::training", e, "a valid TrainConfig"))?;
+            .map_err(|e| AlgoError::rejected("TrainerConfig::policy", e, "a valid MlpConfig"))?;
+        self.training.validate().map_err(|e| {
+            AlgoError::rejected("TrainerConfig::training", e, "a valid TrainConfig")
+        })?;
         self.evaluation.validate()?;
         self.reset.validate()?;
         self.envelope.validate()?;
@@ -678,7 +678,7 @@ impl TrainerConfig {
             c.validate()?;
         }
         self.quadrotor.validate().map_err(|e| {
-            AlgoError::config("TrainerConfig::quadrotor", e, "valid QuadrotorParams")
+            AlgoError::rejected("TrainerConfig::quadrotor", e, "valid QuadrotorParams")
         })?;
         if self.envelope.max_height_m <= self.cost.target_height_m {
             return Err(AlgoError::config(

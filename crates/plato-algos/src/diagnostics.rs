@@ -208,7 +208,8 @@ impl<const NX: usize, const NDX: usize, const NU: usize> DiagnosticsState<NX, ND
         horizon: usize,
         mpc: MpcConfig,
     ) -> Result<Self, AlgoError> {
-        let invalid = |e| AlgoError::config("TrainerConfig::diagnostics", e, "a valid IlqgConfig");
+        let invalid =
+            |e| AlgoError::rejected("TrainerConfig::diagnostics", e, "a valid IlqgConfig");
         let solver = Ilqg::new(
             horizon,
             IlqgConfig {

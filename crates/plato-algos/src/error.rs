@@ -1,6 +1,16 @@
 //! The crate's error type.
 
+use std::sync::Arc;
+
 use thiserror::Error;
+
+/// A wrapped error of another crate (shared, so [`AlgoError`] stays `Clone`).
+pub type SourceError = Arc<dyn std::error::Error + Send + Sync + 'static>;
+
+/// A plain message used as an error source.
+#[derive(Debug, Clone, Error)]
+#[error("{0}")]
+pub struct Message(pub String);
 
 /// Everything that can go wrong in `plato-algos`.
 ///
@@ -8,25 +18,31 @@ use thiserror::Error;
 /// `"TrainerConfig::flight_time_s"`) and the allowed range, so that a mistake
 /// in an experiment file can be fixed from the message alone. No public
 /// function of this crate panics on bad input.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Clone, Error)]
+#[non_exhaustive]
 pub enum AlgoError {
     /// A configuration value is outside its allowed range.
     #[error("invalid {field} = {value}: expected {expected}")]
     InvalidConfig {
         /// Path of the field, e.g. `"TaskCostConfig::d_safe_m"`.
         field: String,
-        /// The rejected value, formatted.
+        /// The rejected value, formatted (a component's error message when
+        /// that component rejected it).
         value: String,
         /// The allowed range, in words.
         expected: String,
+        /// The component's error that rejected the value, if any.
+        #[source]
+        source: Option<SourceError>,
     },
-    /// A component crate rejected its configuration or failed.
-    #[error("{component}: {message}")]
+    /// A component crate, or a user's task or learner, failed.
+    #[error("{component}: {source}")]
     Component {
         /// Which crate or object failed (`"plato-world"`, `"plato-policy"`, ...).
         component: &'static str,
-        /// Its error message.
-        message: String,
+        /// Its error.
+        #[source]
+        source: SourceError,
     },
     /// The world could not provide a collision-free start or reset position.
     #[error(
@@ -43,8 +59,10 @@ pub enum AlgoError {
 }
 
 impl AlgoError {
-    /// Shorthand for [`AlgoError::InvalidConfig`].
-    pub(crate) fn config(
+    /// [`AlgoError::InvalidConfig`]: `field` (its path, e.g.
+    /// `"MyTask::width_m"`) has the rejected `value`; `expected` says what is
+    /// allowed.
+    pub fn config(
         field: impl Into<String>,
         value: impl ToString,
         expected: impl Into<String>,
@@ -53,15 +71,40 @@ impl AlgoError {
             field: field.into(),
             value: value.to_string(),
             expected: expected.into(),
+            source: None,
         }
     }
 
-    /// Wraps a component error.
-    pub(crate) fn component(component: &'static str, err: impl std::fmt::Display) -> Self {
+    /// [`AlgoError::InvalidConfig`] for a value that a component rejected
+    /// with `err` (kept as the source).
+    pub fn rejected(
+        field: impl Into<String>,
+        err: impl std::error::Error + Send + Sync + 'static,
+        expected: impl Into<String>,
+    ) -> Self {
+        AlgoError::InvalidConfig {
+            field: field.into(),
+            value: err.to_string(),
+            expected: expected.into(),
+            source: Some(Arc::new(err)),
+        }
+    }
+
+    /// [`AlgoError::Component`]: `component` failed with `err` (kept as the
+    /// source).
+    pub fn component(
+        component: &'static str,
+        err: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
         AlgoError::Component {
             component,
-            message: err.to_string(),
+            source: Arc::new(err),
         }
+    }
+
+    /// [`AlgoError::Component`] with a plain message.
+    pub fn component_message(component: &'static str, message: impl Into<String>) -> Self {
+        Self::component(component, Message(message.into()))
     }
 }
 

@@ -26,7 +26,7 @@ pub(crate) fn build_world(world: &WorldConfig, seed: u64) -> Result<SendScene, A
         WorldConfig::Switching(c) => c.seed = seed,
     }
     w.build()
-        .map_err(|e| AlgoError::config("TrainerConfig::world", e, "a valid WorldConfig"))
+        .map_err(|e| AlgoError::rejected("TrainerConfig::world", e, "a valid WorldConfig"))
 }
 
 /// How the vehicle at `x` has failed, if it has: a non-finite state or a

@@ -1,15 +1,20 @@
 //! # plato-algos
 //!
 //! PLATO (Policy Learning using Adaptive Trajectory Optimization, Kahn,
-//! Zhang, Levine & Abbeel, ICRA 2017) and its baselines for the quadrotor
-//! navigation tasks, trained on one continuous, reset-free flight and
-//! evaluated by the mean time to failure (MTTF) of the learned policy.
+//! Zhang, Levine & Abbeel, ICRA 2017) and its baselines for any robot,
+//! trained on one continuous, reset-free flight and evaluated by the mean
+//! time to failure (MTTF) of the learned policy; the paper's quadrotor
+//! navigation tasks are one user of it.
 //!
-//! Scope: the quadrotor task cost with its second-order expansion
-//! ([`TaskCost`]); the teachers and supervisors ([`Method`],
-//! [`BetaSchedule`]); the training loop of Algorithm 1 and MPC-GPS's
-//! episodic loop ([`Trainer`]); the evaluation ([`evaluate_policy`]); the
-//! configurations ([`TrainerConfig`] and its parts, serde, validated) and the
+//! Scope: the generic layer — a robot in its world ([`Task`]), a learned
+//! policy ([`Learner`], implemented by plato-policy's `GaussianMlp`), the
+//! methods as units of the paper's Table I ([`TrainingMethod`],
+//! [`methods`]), and the training loop of Algorithm 1 and MPC-GPS's episodic
+//! loop for all of them ([`TaskTrainer`], [`LoopConfig`]) with the MTTF
+//! evaluation ([`evaluate_flights`]); and the quadrotor — its task
+//! ([`QuadrotorTask`]), task cost with its second-order expansion
+//! ([`TaskCost`]), the [`Trainer`] built from one [`TrainerConfig`] (serde,
+//! validated), [`Method`] and [`BetaSchedule`], [`evaluate_policy`], and the
 //! results ([`IterationRecord`]). Not in scope: the dynamics
 //! (`plato-dynamics`), the iLQG/MPC solver (`plato-ilqg`), the worlds and
 //! sensors (`plato-world`), the network (`plato-policy`), experiment files,
@@ -104,6 +109,90 @@
 //! let crashed = trainer.step(&mut ())?;
 //! assert!(!crashed || trainer.state().is_some());
 //! # Ok::<(), plato_algos::AlgoError>(())
+//! ```
+//!
+//! ## Another robot
+//!
+//! Implement [`Task`] for it (dynamics, cost, observation, failure,
+//! respawn, evaluation flights) and every method trains it. A point on a
+//! line that must hold still at the origin, observing its noisy state:
+//!
+//! ```
+//! use nalgebra::{SMatrix, SVector, Vector1, Vector2};
+//! use plato_algos::{methods::Plato, AlgoError, EvalProtocol, Failure, LoopConfig, Task,
+//!     TaskRng, TaskTrainer};
+//! use plato_dynamics::Dynamics;
+//! use plato_ilqg::QuadraticCost;
+//! use plato_policy::{GaussianMlp, MlpConfig, TrainConfig};
+//! use rand::Rng;
+//!
+//! /// x = [position m, velocity m/s], u = force N on 1 kg, dt = 0.1 s.
+//! #[derive(Debug, Clone, Copy)]
+//! struct Slider;
+//! impl Dynamics<2, 2, 1> for Slider {
+//!     fn dt(&self) -> f64 { 0.1 }
+//!     fn step(&self, x: &Vector2<f64>, u: &Vector1<f64>) -> Vector2<f64> {
+//!         let v = x[1] + 0.1 * self.clamp_control(u)[0];
+//!         Vector2::new(x[0] + 0.1 * v, v)
+//!     }
+//!     fn step_with_jacobians(&self, x: &Vector2<f64>, u: &Vector1<f64>,
+//!         fx: &mut SMatrix<f64, 2, 2>, fu: &mut SMatrix<f64, 2, 1>) -> Vector2<f64> {
+//!         *fx = SMatrix::<f64, 2, 2>::new(1.0, 0.1, 0.0, 1.0);
+//!         *fu = SMatrix::<f64, 2, 1>::new(0.01, 0.1);
+//!         self.step(x, u)
+//!     }
+//!     fn integrate(&self, x: &Vector2<f64>, dx: &Vector2<f64>) -> Vector2<f64> { x + dx }
+//!     fn difference(&self, a: &Vector2<f64>, b: &Vector2<f64>) -> Vector2<f64> { b - a }
+//!     fn control_lower(&self) -> Vector1<f64> { Vector1::new(-5.0) }
+//!     fn control_upper(&self) -> Vector1<f64> { Vector1::new(5.0) }
+//!     fn nominal_control(&self) -> Vector1<f64> { Vector1::zeros() }
+//! }
+//!
+//! struct Hold { cost: QuadraticCost<Slider, 2, 2, 1> }
+//! impl Task<2, 2, 1> for Hold {
+//!     type Dynamics = Slider;
+//!     type StepCost<'a> = &'a QuadraticCost<Slider, 2, 2, 1>;
+//!     fn dynamics(&self) -> &Slider { &Slider }
+//!     fn observation_dim(&self) -> usize { 2 }
+//!     fn start(&mut self, rng: &mut TaskRng) -> Result<Vector2<f64>, AlgoError> {
+//!         Ok(Vector2::new(rng.random_range(-1.0..1.0), 0.0))
+//!     }
+//!     fn cost(&self, _x: &Vector2<f64>) -> &QuadraticCost<Slider, 2, 2, 1> { &self.cost }
+//!     fn observe(&self, x: &Vector2<f64>, rng: &mut TaskRng, out: &mut [f64])
+//!         -> Result<(), AlgoError> {
+//!         out[0] = x[0] + 0.01 * rng.random_range(-1.0..1.0);
+//!         out[1] = x[1];
+//!         Ok(())
+//!     }
+//!     fn failure(&self, x: &Vector2<f64>) -> Option<Failure> {
+//!         (!(x[0].abs() < 3.0)).then_some(Failure::LeftEnvelope)
+//!     }
+//!     fn respawn(&mut self, _last: &Vector2<f64>, rng: &mut TaskRng)
+//!         -> Result<Vector2<f64>, AlgoError> { self.start(rng) }
+//!     fn evaluation_flight(&self, _i: usize, k: usize) -> Result<(Self, u64), AlgoError> {
+//!         Ok((Hold { cost: self.cost.clone() }, k as u64))
+//!     }
+//!     fn evaluation_protocol(&self) -> EvalProtocol {
+//!         EvalProtocol { flights: 2, max_flight_time_s: 2.0, control_noise: 0.0 }
+//!     }
+//! }
+//!
+//! let cost = QuadraticCost::new(Slider, Vector2::zeros(), Vector1::zeros(),
+//!     SMatrix::identity(), SMatrix::identity() * 0.01, SMatrix::identity())?;
+//! let mut config = LoopConfig {
+//!     iterations: 2, flight_time_s: 3.0, teacher: Default::default(), sample_actions: true,
+//!     control_noise: 0.1, fit: TrainConfig { epochs: 3, ..TrainConfig::default() },
+//!     diagnostics: Default::default(),
+//! };
+//! config.teacher.mpc.solver.temperature = 0.1;
+//! let learner = GaussianMlp::<1>::new(2, MlpConfig::default())?;
+//! let task = Hold { cost };
+//! let mut trainer = TaskTrainer::with_task(task, learner, Plato { lambda: 1.0 }, config, 7)?;
+//! let records = trainer.run(&mut ())?;
+//! assert_eq!(records.len(), 2);
+//! assert_eq!(records[1].training_steps, 30);
+//! assert!(records[1].mttf_s > 0.0 && records[1].mttf_s <= 2.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
 

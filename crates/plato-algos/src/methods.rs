@@ -50,24 +50,33 @@ pub trait TrainingMethod: std::fmt::Debug {
     /// `"plato(lambda=10)"` (used in records).
     fn name(&self) -> String;
 
-    /// The teacher besides `π*`.
-    fn teacher(&self) -> Teacher;
+    /// The teacher besides `π*`. Default: none ([`Teacher::ExpertOnly`]).
+    fn teacher(&self) -> Teacher {
+        Teacher::ExpertOnly
+    }
 
     /// The KL weight `λ` of that teacher (0 without one), dimensionless.
-    fn lambda(&self) -> f64;
+    /// Default 0.
+    fn lambda(&self) -> f64 {
+        0.0
+    }
 
-    /// Who acts.
-    fn actor(&self) -> Actor;
+    /// Who acts. Default: the teacher ([`Actor::Teacher`]).
+    fn actor(&self) -> Actor {
+        Actor::Teacher
+    }
 
     /// The probability that `π*` acts at a step of iteration `iteration`
     /// of `iterations` (recorded as `β`; the mixture's weight for
     /// [`Actor::Mixture`]).
     fn beta(&self, iteration: usize, iterations: usize) -> f64;
 
-    /// Who labels: [`ActionSource::Expert`] (`π*`) or
+    /// Who labels: [`ActionSource::Expert`] (`π*`, the default) or
     /// [`ActionSource::Adaptive`] (the teacher, `π*` when it was not
     /// solved).
-    fn label(&self) -> ActionSource;
+    fn label(&self) -> ActionSource {
+        ActionSource::Expert
+    }
 
     /// The number of fixed start conditions of an episodic method (MPC-GPS),
     /// `None` for reset-free training (default).
@@ -156,20 +165,8 @@ impl TrainingMethod for Supervised {
     fn name(&self) -> String {
         "supervised".into()
     }
-    fn teacher(&self) -> Teacher {
-        Teacher::ExpertOnly
-    }
-    fn lambda(&self) -> f64 {
-        0.0
-    }
-    fn actor(&self) -> Actor {
-        Actor::Teacher
-    }
     fn beta(&self, _: usize, _: usize) -> f64 {
         1.0
-    }
-    fn label(&self) -> ActionSource {
-        ActionSource::Expert
     }
 }
 
@@ -177,20 +174,11 @@ impl TrainingMethod for Dagger {
     fn name(&self) -> String {
         format!("dagger({})", self.schedule.name())
     }
-    fn teacher(&self) -> Teacher {
-        Teacher::ExpertOnly
-    }
-    fn lambda(&self) -> f64 {
-        0.0
-    }
     fn actor(&self) -> Actor {
         Actor::Mixture
     }
     fn beta(&self, iteration: usize, iterations: usize) -> f64 {
         self.schedule.beta(iteration, iterations)
-    }
-    fn label(&self) -> ActionSource {
-        ActionSource::Expert
     }
     fn validate(&self) -> Result<(), AlgoError> {
         self.schedule.validate("Method::Dagger::schedule")
@@ -232,14 +220,8 @@ impl TrainingMethod for Plato {
     fn lambda(&self) -> f64 {
         self.lambda
     }
-    fn actor(&self) -> Actor {
-        Actor::Teacher
-    }
     fn beta(&self, _: usize, _: usize) -> f64 {
         teacher_beta(self.lambda)
-    }
-    fn label(&self) -> ActionSource {
-        ActionSource::Expert
     }
     fn adapts_lambda(&self) -> bool {
         true
@@ -261,9 +243,6 @@ impl TrainingMethod for MpcGps {
     }
     fn lambda(&self) -> f64 {
         self.lambda
-    }
-    fn actor(&self) -> Actor {
-        Actor::Teacher
     }
     fn beta(&self, _: usize, _: usize) -> f64 {
         0.0
@@ -293,14 +272,8 @@ impl TrainingMethod for PlatoEpisodic {
     fn lambda(&self) -> f64 {
         self.lambda
     }
-    fn actor(&self) -> Actor {
-        Actor::Teacher
-    }
     fn beta(&self, _: usize, _: usize) -> f64 {
         teacher_beta(self.lambda)
-    }
-    fn label(&self) -> ActionSource {
-        ActionSource::Expert
     }
     fn conditions(&self) -> Option<usize> {
         Some(self.conditions)

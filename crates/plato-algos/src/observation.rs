@@ -55,14 +55,14 @@ impl QuadrotorObservation {
         let kind = match kind {
             ObservationKind::Sensor(s) => {
                 let sensor = s.build().map_err(|e| {
-                    AlgoError::config("ObservationKind::Sensor", e, "a valid SensorConfig")
+                    AlgoError::rejected("ObservationKind::Sensor", e, "a valid SensorConfig")
                 })?;
                 Kind::Sensor(
                     ObservationBuilder::new(sensor)
                         .with_command(command_dim)
                         .with_noise(noise)
                         .map_err(|e| {
-                            AlgoError::config("NoiseConfig::proprioceptive", e, "sigmas >= 0")
+                            AlgoError::rejected("NoiseConfig::proprioceptive", e, "sigmas >= 0")
                         })?,
                 )
             }
@@ -121,7 +121,7 @@ impl QuadrotorObservation {
                 .map_err(|e| AlgoError::component("plato-world", e)),
             Kind::FullState(m) => {
                 if out.len() != self.dim() || command.len() != self.command_dim {
-                    return Err(AlgoError::component(
+                    return Err(AlgoError::component_message(
                         "observation",
                         format!(
                             "length mismatch: out {} (expected {}), command {} (expected {})",

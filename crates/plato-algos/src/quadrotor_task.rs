@@ -146,7 +146,7 @@ impl QuadrotorTask {
         scene: SendScene,
     ) -> Result<Self, AlgoError> {
         let quad = Quadrotor::new(config.quadrotor)
-            .map_err(|e| AlgoError::config("TrainerConfig::quadrotor", e, "valid parameters"))?;
+            .map_err(|e| AlgoError::rejected("TrainerConfig::quadrotor", e, "valid parameters"))?;
         let hover = quad.hover_control();
         Ok(QuadrotorTask {
             config,

@@ -235,14 +235,14 @@ where
         let t = &config.teacher;
         let mk_mpc = || {
             Mpc::new(t.horizon, t.mpc)
-                .map_err(|e| AlgoError::config("TeacherConfig::mpc", e, "a valid MpcConfig"))
+                .map_err(|e| AlgoError::rejected("TeacherConfig::mpc", e, "a valid MpcConfig"))
         };
         let label_config = IlqgConfig {
             max_iterations: t.label_iterations,
             ..t.mpc.solver
         };
         let label_solver = Ilqg::new(t.horizon, label_config)
-            .map_err(|e| AlgoError::config("TeacherConfig::mpc", e, "a valid IlqgConfig"))?;
+            .map_err(|e| AlgoError::rejected("TeacherConfig::mpc", e, "a valid IlqgConfig"))?;
         let episodes = vec![Rollout::default(); method.conditions().unwrap_or(0)];
         let mut trainer = TaskTrainer {
             expert: mk_mpc()?,

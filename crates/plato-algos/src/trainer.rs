@@ -108,7 +108,7 @@ impl TaskTrainer<QuadrotorTask, GaussianMlp<4>, Method, 13, 12, 4> {
         };
         let task = QuadrotorTask::new(config, seed)?;
         let policy = GaussianMlp::new(task.observation_dim(), mlp)
-            .map_err(|e| AlgoError::config("TrainerConfig::policy", e, "a valid MlpConfig"))?;
+            .map_err(|e| AlgoError::rejected("TrainerConfig::policy", e, "a valid MlpConfig"))?;
         TaskTrainer::with_task(task, policy, method, loop_config, seed)
     }
 

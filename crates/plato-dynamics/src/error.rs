@@ -2,6 +2,7 @@
 
 /// Invalid input to a model: a parameter out of range or a non-finite value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DynamicsError {
     /// A parameter is outside its allowed range (or not finite).
     #[error("invalid parameter `{field}` = {value}: {allowed}")]

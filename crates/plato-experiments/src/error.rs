@@ -12,6 +12,7 @@ use thiserror::Error;
 /// be fixed from the message alone. No public function of this crate panics
 /// on bad input.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum ExperimentError {
     /// The file is not valid TOML or does not match the schema (unknown key,
     /// missing field, wrong type). The message is `toml`'s, which gives the
@@ -57,6 +58,9 @@ pub enum ExperimentError {
         context: String,
         /// The `plato-algos` error message (names its own field).
         message: String,
+        /// The `plato-algos` error, when it came from one.
+        #[source]
+        source: Option<Box<plato_algos::AlgoError>>,
     },
     /// No preset of that name.
     #[error("unknown preset `{name}`: expected one of {available}")]
@@ -115,14 +119,15 @@ pub enum ExperimentError {
         message: String,
     },
     /// A training job failed.
-    #[error("job {label} seed {seed}: {message}")]
+    #[error("job {label} seed {seed}: {source}")]
     Job {
         /// Method label.
         label: String,
         /// Seed of the job.
         seed: u64,
-        /// The error.
-        message: String,
+        /// The trainer's error.
+        #[source]
+        source: Box<plato_algos::AlgoError>,
     },
     /// A command-line argument is wrong (see [`crate::cli::USAGE`]).
     #[error("{0}")]

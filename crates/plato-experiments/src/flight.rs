@@ -29,10 +29,11 @@ pub struct FlightTrace {
     pub distance_m: f64,
 }
 
-fn algo(e: impl std::fmt::Display) -> ExperimentError {
+fn algo(e: plato_algos::AlgoError) -> ExperimentError {
     ExperimentError::Trainer {
         context: "flight picture".into(),
         message: e.to_string(),
+        source: Some(Box::new(e)),
     }
 }
 

@@ -216,7 +216,7 @@ impl JobExecutor for TrainerExecutor {
         let fail = |e: plato_algos::AlgoError| ExperimentError::Job {
             label: job.arm.label.clone(),
             seed: job.seed,
-            message: e.to_string(),
+            source: Box::new(e),
         };
         let mut trainer =
             Trainer::new(job.arm.trainer.clone(), job.arm.method, job.seed).map_err(fail)?;

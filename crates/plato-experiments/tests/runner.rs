@@ -191,7 +191,10 @@ impl plato_experiments::JobExecutor for Synthetic {
                 return Err(ExperimentError::Job {
                     label: job.arm.label.clone(),
                     seed: job.seed,
-                    message: "synthetic failure".into(),
+                    source: Box::new(plato_algos::AlgoError::component_message(
+                        "test",
+                        "synthetic failure",
+                    )),
                 });
             }
             sink(IterationRecord {

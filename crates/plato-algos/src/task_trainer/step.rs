@@ -268,7 +268,7 @@ where
             _ => (ActionSource::Expert, expert_g),
         };
         let Some(executed) = executed else {
-            return Err(AlgoError::component(
+            return Err(AlgoError::component_message(
                 "plato-algos",
                 "internal: no executed controller",
             ));

@@ -121,6 +121,7 @@ impl ExperimentConfig {
             m.validate().map_err(|e| ExperimentError::Trainer {
                 context: "local_map".into(),
                 message: e.to_string(),
+                source: Some(Box::new(e)),
             })?;
         }
         check_usize("methods (count)", self.methods.len(), 1, MAX_METHODS)?;
@@ -219,11 +220,13 @@ impl ExperimentConfig {
         let value = toml::Value::try_from(&base).map_err(|e| ExperimentError::Trainer {
             context: "trainer (serialising the defaults)".into(),
             message: e.to_string(),
+            source: None,
         })?;
         let toml::Value::Table(mut table) = value else {
             return Err(ExperimentError::Trainer {
                 context: "trainer".into(),
                 message: "the trainer configuration did not serialise to a table".into(),
+                source: None,
             });
         };
         overlay(&mut table, &self.trainer, "trainer")?;
@@ -232,6 +235,7 @@ impl ExperimentConfig {
             .map_err(|e: toml::de::Error| ExperimentError::Trainer {
                 context: "trainer".into(),
                 message: e.message().to_string(),
+                source: None,
             })
     }
 
@@ -285,6 +289,7 @@ impl ExperimentConfig {
             trainer.validate().map_err(|e| ExperimentError::Trainer {
                 context: format!("{field} ({label})"),
                 message: e.to_string(),
+                source: Some(Box::new(e)),
             })?;
             arms.push(Arm {
                 label,

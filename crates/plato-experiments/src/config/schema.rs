@@ -300,6 +300,7 @@ impl MethodSpec {
         method.validate().map_err(|e| ExperimentError::Trainer {
             context: field.to_string(),
             message: e.to_string(),
+            source: Some(Box::new(e)),
         })?;
         Ok(method)
     }
