@@ -12,6 +12,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{UnitQuaternion, Vector3};
+use plato::world::prelude::*;
 use plato::world::{
     Camera, CameraConfig, Canyon, CanyonConfig, Forest, ForestConfig, Kinematics, Laser,
     LaserConfig, ObservationBuilder, Scene, Sensor,
@@ -62,7 +63,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &dyn Scene, seed: u64, late
         b.iter(|| {
             let (p, q) = &poses[i % SAMPLES];
             i += 1;
-            laser.sense(scene, p, q, &mut rng, &mut out[..30]);
+            laser.sense(scene, p, q, &mut rng, &mut out[..30]).unwrap();
             black_box(out[15])
         })
     });
@@ -70,7 +71,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &dyn Scene, seed: u64, late
         b.iter(|| {
             let (p, q) = &poses[i % SAMPLES];
             i += 1;
-            camera.sense(scene, p, q, &mut rng, &mut out);
+            camera.sense(scene, p, q, &mut rng, &mut out).unwrap();
             black_box(out[57])
         })
     });

@@ -5,6 +5,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use plato_algos::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 use plato_dynamics::{Dynamics, Quadrotor, quadrotor};
 use plato_ilqg::{Cost, StageExpansion, TerminalExpansion};
+use plato_world::prelude::*;
 use plato_world::{Forest, ForestConfig, Obstacle, Scene};
 use proptest::prelude::*;
 

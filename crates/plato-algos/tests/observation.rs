@@ -3,6 +3,7 @@
 use nalgebra::SVector;
 use plato_algos::{LocalMapConfig, ObservationKind, Observer};
 use plato_dynamics::{Dynamics, Quadrotor};
+use plato_world::prelude::*;
 use plato_world::{Forest, ForestConfig, LaserConfig, ProprioceptiveNoise, Scene, SensorConfig};
 use proptest::prelude::*;
 use rand::SeedableRng;

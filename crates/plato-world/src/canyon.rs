@@ -37,10 +37,10 @@ const CHECKPOINT_EVERY: i64 = 64;
 /// 0.5 m segments it ends beyond x = 740 km, at least
 /// `MAX_CANYON_SEGMENTS · segment_length · cos(max_heading) − lead_in`).
 /// Past its last segment there are no walls and
-/// [`track_point`](crate::Scene::track_point) returns the last joint's y
+/// [`track_point`](crate::Track::track_point) returns the last joint's y
 /// with heading 0, so the cost of every query is bounded wherever the
 /// vehicle is (a query beyond the stored checkpoints walks at most that many
-/// segments once; [`advance`](crate::Scene::advance) stores checkpoints so
+/// segments once; [`advance`](crate::Track::advance) stores checkpoints so
 /// queries near the vehicle are cheap).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -397,7 +397,7 @@ pub struct Canyon {
 
 impl Canyon {
     /// Validates `config` and creates the canyon; obstacles are streamed
-    /// around x = 0 until [`crate::Scene::advance`] is called.
+    /// around x = 0 until [`crate::Track::advance`] is called.
     pub fn new(config: CanyonConfig) -> Result<Self, WorldError> {
         config.validate()?;
         let generator = CanyonGen::new(

@@ -2,10 +2,14 @@
 
 use thiserror::Error;
 
-/// Errors reported by configuration constructors and observation builders.
+/// Errors reported by configuration constructors, sensors and observation
+/// builders.
 ///
-/// Every variant names the offending field, its value and the allowed range.
+/// Every variant names the offending field or slice, its value and what is
+/// allowed. New variants may be added (`#[non_exhaustive]`). No variant
+/// wraps another error: there is no underlying cause to keep as a source.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum WorldError {
     /// A configuration field is outside its allowed range (or not finite).
     #[error("invalid `{field}` = {value}: allowed range is {allowed}")]
@@ -26,6 +30,26 @@ pub enum WorldError {
         got: usize,
         /// Length expected.
         expected: usize,
+    },
+    /// A sensor's rays reach beyond the region in which the geometry sees
+    /// every obstacle ([`crate::Geometry::coverage`]; for a streamed world,
+    /// its window): the reading would silently miss obstacles. Advance the
+    /// world to the sensor's position ([`crate::Track::advance`]), shorten
+    /// the range or lengthen the window (`StreamingConfig::behind` /
+    /// `ahead`, see [`crate::StreamingConfig::check_sensor_range`]).
+    #[error(
+        "`{field}` = {value} m reaches beyond the region the geometry covers \
+         (a streamed world's window, see `StreamingConfig`) from this pose: \
+         the allowed range here is [0, {allowed}] m"
+    )]
+    BeyondCoverage {
+        /// The sensor's range field, e.g. `"LaserConfig::range"`.
+        field: &'static str,
+        /// The sensor's range (m).
+        value: f64,
+        /// Largest range (m) whose rays stay in the covered region from this
+        /// pose (0 when the sensor itself is outside it).
+        allowed: f64,
     },
 }
 

@@ -257,7 +257,7 @@ pub struct Forest {
 
 impl Forest {
     /// Validates `config` and creates the forest; obstacles are streamed
-    /// around x = 0 until [`crate::Scene::advance`] is called.
+    /// around x = 0 until [`crate::Track::advance`] is called.
     pub fn new(config: ForestConfig) -> Result<Self, WorldError> {
         config.validate()?;
         let generator = ForestGen::new(&config, config.seed, 0.0, 0.0, f64::INFINITY);

@@ -10,7 +10,7 @@ use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhNode, TraversalAction};
 use parry3d::query::Ray;
 
 use crate::geometry::Obstacle;
-use crate::scene::{RayHit, SignedDistance};
+use crate::scene::{Geometry, RayHit, SignedDistance};
 
 /// Outward inflation (m) of every leaf AABB stored in `f32`. Local
 /// coordinates stay within a few hundred metres of the origin, where the
@@ -27,7 +27,9 @@ pub const AABB_MARGIN: f64 = 1e-3;
 /// the exact analytic `f64` routines of [`crate::geometry`] and the best
 /// result is tracked in `f64`. The ground plane z = 0 is handled
 /// analytically and is part of every query. The scenes use one per streamed
-/// window; it is public for static obstacle sets.
+/// window; it is public for static obstacle sets, and implements
+/// [`Geometry`] (covering all of space: it holds all of its obstacles) so
+/// that the sensors can read it directly.
 #[derive(Clone, Debug, Default)]
 pub struct ObstacleIndex {
     obstacles: Vec<Obstacle>,
@@ -52,7 +54,7 @@ struct Candidate {
 }
 
 /// A query sphere is valid with a finite centre and a finite radius `>= 0`
-/// (invalid queries report a collision, see [`crate::Scene::signed_distance`]).
+/// (invalid queries report a collision, see [`crate::Geometry::signed_distance`]).
 #[inline]
 fn valid_query(centre: &Vector3<f64>, radius: f64) -> bool {
     centre.x.is_finite()
@@ -188,7 +190,7 @@ impl ObstacleIndex {
         [p.x - self.origin.x, p.y - self.origin.y, p.z]
     }
 
-    /// See [`crate::Scene::signed_distance`].
+    /// See [`crate::Geometry::signed_distance`].
     ///
     /// Best-first search with parry's [`Bvh::find_best`] (node cost: `f32`
     /// distance to the inflated box, bounded by the ground distance), leaf
@@ -249,7 +251,7 @@ impl ObstacleIndex {
         }
     }
 
-    /// See [`crate::Scene::collides`].
+    /// See [`crate::Geometry::collides`].
     pub fn collides(&self, centre: &Vector3<f64>, radius: f64) -> bool {
         if !valid_query(centre, radius) {
             return true;
@@ -275,7 +277,7 @@ impl ObstacleIndex {
         hit
     }
 
-    /// See [`crate::Scene::cast_ray`].
+    /// See [`crate::Geometry::cast_ray`].
     ///
     /// parry's best-first [`Bvh::cast_ray`] (SIMD `f32` slab tests on the
     /// inflated boxes) drives the search; every leaf is tested with the exact
@@ -315,7 +317,7 @@ impl ObstacleIndex {
         best.get().1
     }
 
-    /// Casts several rays from one origin (see [`crate::Scene::cast_rays`]).
+    /// Casts several rays from one origin (see [`crate::Geometry::cast_rays`]).
     ///
     /// One traversal gathers the obstacles whose boxes meet the bounding box
     /// of all ray segments (at most [`BATCH_CANDIDATES`], else the rays are
@@ -408,6 +410,35 @@ impl ObstacleIndex {
             }
             *o = best;
         }
+    }
+}
+
+impl Geometry for ObstacleIndex {
+    fn signed_distance(&self, centre: &Vector3<f64>, radius: f64) -> SignedDistance {
+        ObstacleIndex::signed_distance(self, centre, radius)
+    }
+
+    fn cast_ray(
+        &self,
+        origin: &Vector3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<RayHit> {
+        ObstacleIndex::cast_ray(self, origin, direction, max_distance)
+    }
+
+    fn cast_rays(
+        &self,
+        origin: &Vector3<f64>,
+        directions: &[Vector3<f64>],
+        max_distance: f64,
+        out: &mut [Option<RayHit>],
+    ) {
+        ObstacleIndex::cast_rays(self, origin, directions, max_distance, out)
+    }
+
+    fn collides(&self, centre: &Vector3<f64>, radius: f64) -> bool {
+        ObstacleIndex::collides(self, centre, radius)
     }
 }
 

@@ -7,15 +7,34 @@
 //!
 //! Scope: three worlds ([`Forest`], [`Canyon`], [`Switching`]) behind the
 //! object-safe [`Scene`] trait; [`Sensor`]s ([`Laser`], [`Camera`]) and the
-//! [`ObservationBuilder`]; pictures ([`svg::top_down`],
-//! [`camera_frame_pgm`]). Not in scope: dynamics, costs, learning.
+//! [`ObservationBuilder`] over the open geometric core [`Geometry`];
+//! pictures ([`svg::top_down`], [`camera_frame_pgm`]). Not in scope:
+//! dynamics, costs, learning.
+//!
+//! ## Traits
+//!
+//! - [`Geometry`], the open core: [`Geometry::signed_distance`] of a
+//!   sphere and [`Geometry::cast_ray`] are required;
+//!   [`Geometry::cast_rays`] (batched), [`Geometry::collides`] (from the
+//!   signed distance) and [`Geometry::coverage`] (all of space) have
+//!   defaults. The sensors and the observation builder take
+//!   `&dyn Geometry`, so any shape works (example below).
+//! - [`Track`]: an endless world along +x streamed around the vehicle
+//!   ([`Track::advance`], [`Track::streamed_range`], [`Track::track_point`],
+//!   [`Track::free_position`]).
+//! - [`ObstacleListing`]: the obstacles as the closed [`Obstacle`] enum
+//!   (pictures, oracle maps).
+//! - [`Scene`]: `Geometry + Track + ObstacleListing`, blanket-implemented.
+//!   Methods of all three can be called on `&dyn Scene` / `Box<dyn Scene>`
+//!   without imports; on concrete types, `use plato_world::prelude::*;`.
 //!
 //! ## Conventions
 //!
 //! - Units: metres, radians, seconds.
 //! - World frame: z up; the track starts at x = 0 and runs along +x; the
 //!   ground is the plane z = 0 and counts as an obstacle in every query
-//!   (signed distance, collision, rays). There is no ceiling.
+//!   (signed distance, collision, rays) of the crate's worlds. There is no
+//!   ceiling.
 //! - Body frame: x forward, y left, z up; orientations rotate body vectors
 //!   into the world frame.
 //! - Obstacles are solids standing on the ground: vertical cylinders (trees)
@@ -27,9 +46,26 @@
 //! `(seed, tile index)` with a canonical cross-tile rule, the canyon
 //! sequentially (segment k from segment k-1, with the random increment of
 //! segment k a hash of `(seed, k)`). The same seed gives the same obstacles
-//! whatever the query order or advance pattern. [`Scene::advance`] keeps the
+//! whatever the query order or advance pattern. [`Track::advance`] keeps the
 //! window `[x - behind, x + ahead]` (default 10 m / 40 m, see
 //! [`StreamingConfig`]) indexed and drops the rest.
+//!
+//! ## Sensors and the streamed window
+//!
+//! A ray leaving the streamed window would silently miss the obstacles
+//! beyond it, so the window is exposed to the sensors as
+//! [`Geometry::coverage`] (`x` in [`Track::streamed_range`]) and every
+//! reading checks its whole ray fan, at full range from the current pose,
+//! against it: [`Sensor::sense`] and [`ObservationBuilder::build`] return
+//! [`WorldError::BeyondCoverage`] (naming the range field and the range
+//! allowed from this pose) rather than an incomplete reading. The check
+//! compares the two ends of each ray with the box (no allocation, no
+//! effect on the readings). The orientation-free guarantee is
+//! [`StreamingConfig::check_sensor_range`]: with `behind` and `ahead` at
+//! least the sensor's [`Sensor::max_range`] and the world advanced to the
+//! sensor's position, every reading is complete in every orientation (a
+//! 360° laser of range 10 m under the default window, for instance). The
+//! default camera (range 20 m, looking forward) needs only `ahead`.
 //!
 //! ## What parry3d does and what is analytic
 //!
@@ -40,7 +76,7 @@
 //! `f32` spacing of local coordinates). Single rays use its best-first
 //! `Bvh::cast_ray` (SIMD slab tests), signed distances its best-first
 //! `Bvh::find_best` bounded by the ground distance; collision tests, the
-//! candidate gathering of [`Scene::cast_rays`] (used by the sensors: one
+//! candidate gathering of [`Geometry::cast_rays`] (used by the sensors: one
 //! traversal per fan, then per-ray culling by bounding circles) and the
 //! penetration case use its allocation-free depth-first `Bvh::traverse`.
 //! Every leaf test is an exact analytic `f64` routine ([`geometry`]):
@@ -56,16 +92,15 @@
 //! Hot queries (`signed_distance`, `collides`, `cast_ray`, `cast_rays`,
 //! [`Sensor::sense`], [`ObservationBuilder::build`]) do not allocate: parry's
 //! traversal stack is a fixed-size inline array (spilling only beyond depth
-//! 32) and the batch buffers live on the stack. [`Scene::advance`]
+//! 32) and the batch buffers live on the stack. [`Track::advance`]
 //! allocates when the window moves to a new chunk (about 0.1 ms per 10 m).
 //!
-//! ## Example
+//! ## Example: a streamed forest
 //!
 //! ```
 //! use nalgebra::{UnitQuaternion, Vector3};
-//! use plato_world::{
-//!     Forest, ForestConfig, Kinematics, Laser, LaserConfig, ObservationBuilder, Scene,
-//! };
+//! use plato_world::prelude::*;
+//! use plato_world::{Forest, ForestConfig, Kinematics, Laser, LaserConfig, ObservationBuilder};
 //! use rand::SeedableRng;
 //!
 //! let mut forest = Forest::new(ForestConfig { seed: 7, ..Default::default() }).unwrap();
@@ -77,6 +112,9 @@
 //!
 //! let obs = ObservationBuilder::new(Laser::new(LaserConfig::default()).unwrap());
 //! assert_eq!(obs.dim(), 40);
+//! // The default window (10 m behind, 40 m ahead) covers the 5 m laser in
+//! // every orientation.
+//! forest.config().streaming.check_sensor_range(obs.sensor().max_range()).unwrap();
 //! let state = Kinematics {
 //!     position: start,
 //!     orientation: UnitQuaternion::identity(),
@@ -87,6 +125,67 @@
 //! let mut o = vec![0.0; obs.dim()];
 //! obs.build(&forest, &state, &[], &mut rng, &mut o).unwrap();
 //! assert!(o[10..].iter().all(|&r| (0.0..=5.0).contains(&r)));
+//! ```
+//!
+//! ## Example: your own shapes
+//!
+//! The core is open: two methods make any shape readable by the sensors.
+//! Here a flat world of discs (infinitely tall vertical cylinders, no
+//! ground) read by a three-beam laser:
+//!
+//! ```
+//! use nalgebra::{UnitQuaternion, Vector3};
+//! use plato_world::prelude::*;
+//! use plato_world::{Laser, LaserConfig, RayHit, SignedDistance};
+//! use rand::SeedableRng;
+//!
+//! /// Discs `(x, y, radius)` in the horizontal plane (m).
+//! struct Discs(Vec<[f64; 3]>);
+//!
+//! impl Geometry for Discs {
+//!     fn signed_distance(&self, c: &Vector3<f64>, radius: f64) -> SignedDistance {
+//!         let mut best = SignedDistance { distance: f64::INFINITY, gradient: Vector3::x() };
+//!         for &[x, y, r] in &self.0 {
+//!             let d = Vector3::new(c.x - x, c.y - y, 0.0);
+//!             let n = d.norm();
+//!             if n - r - radius < best.distance {
+//!                 best = SignedDistance { distance: n - r - radius, gradient: d / n };
+//!             }
+//!         }
+//!         best
+//!     }
+//!
+//!     fn cast_ray(&self, o: &Vector3<f64>, d: &Vector3<f64>, max: f64) -> Option<RayHit> {
+//!         let mut best: Option<RayHit> = None;
+//!         for &[x, y, r] in &self.0 {
+//!             // |o + t d - centre|^2 = r^2 in the horizontal plane.
+//!             let (ox, oy) = (o.x - x, o.y - y);
+//!             let a = d.x * d.x + d.y * d.y;
+//!             let b = ox * d.x + oy * d.y;
+//!             let disc = b * b - a * (ox * ox + oy * oy - r * r);
+//!             if a == 0.0 || disc < 0.0 {
+//!                 continue;
+//!             }
+//!             let t = (-b - disc.sqrt()) / a;
+//!             if (0.0..=max).contains(&t) && best.is_none_or(|h| t < h.distance) {
+//!                 let p = o + d * t;
+//!                 let normal = Vector3::new(p.x - x, p.y - y, 0.0) / r;
+//!                 best = Some(RayHit { distance: t, normal });
+//!             }
+//!         }
+//!         best
+//!     }
+//! }
+//!
+//! let world = Discs(vec![[3.0, 0.0, 1.0]]);
+//! assert!(!world.collides(&Vector3::zeros(), 0.5)); // the default, from the distance
+//! let laser = Laser::new(LaserConfig { beams: 3, ..Default::default() }).unwrap();
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+//! let mut ranges = [0.0; 3];
+//! let level = UnitQuaternion::identity();
+//! laser.sense(&world, &Vector3::zeros(), &level, &mut rng, &mut ranges).unwrap();
+//! // Right and left see nothing within 5 m; straight ahead the disc at 2 m.
+//! assert_eq!(ranges, [5.0, 2.0, 5.0]);
 //! ```
 #![warn(missing_docs)]
 
@@ -107,7 +206,9 @@ pub use forest::{Forest, ForestConfig};
 pub use geometry::{Obstacle, VerticalCylinder, WallBox};
 pub use index::ObstacleIndex;
 pub use pictures::{camera_frame_pgm, svg};
-pub use scene::{RayHit, Scene, SignedDistance, StreamingConfig, TrackPoint};
+pub use scene::{
+    Geometry, ObstacleListing, RayHit, Scene, SignedDistance, StreamingConfig, Track, TrackPoint,
+};
 pub use sensors::{
     AnySensor, Camera, CameraConfig, Kinematics, Laser, LaserConfig, ObservationBuilder,
     PROPRIOCEPTIVE_DIM, ProprioceptiveNoise, Sensor, SensorConfig,
@@ -115,6 +216,15 @@ pub use sensors::{
 pub use switching::{Switching, SwitchingConfig};
 
 use serde::{Deserialize, Serialize};
+
+/// The traits whose methods are called on concrete worlds and sensors:
+/// `use plato_world::prelude::*;`. (On `&dyn Scene` and `Box<dyn Scene>`
+/// the methods of [`Geometry`], [`Track`] and [`ObstacleListing`] are
+/// callable without it.)
+pub mod prelude {
+    pub use crate::scene::{Geometry, ObstacleListing, Scene, Track};
+    pub use crate::sensors::Sensor;
+}
 
 track::impl_scene!(Forest);
 track::impl_scene!(Canyon);

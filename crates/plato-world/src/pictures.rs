@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use nalgebra::Vector3;
 
 use crate::geometry::Obstacle;
-use crate::scene::Scene;
+use crate::scene::{ObstacleListing, Track};
 
 /// Top-down SVG drawings.
 pub mod svg {
@@ -16,12 +16,13 @@ pub mod svg {
 
     /// Draws the obstacles of `scene` whose x extent meets `x_range` (m),
     /// seen from above (x to the right, y up), with the track's centre line
-    /// (dashed), an optional `trajectory` (blue polyline) and crash markers
-    /// (red crosses). Obstacles are regenerated from the seed
-    /// ([`Scene::obstacles_in`]), so the picture does not depend on
-    /// streaming. Returns a standalone SVG document.
-    pub fn top_down(
-        scene: &dyn Scene,
+    /// (dashed, [`Track::track_point`]), an optional `trajectory` (blue
+    /// polyline) and crash markers (red crosses). Obstacles are regenerated
+    /// from the seed ([`ObstacleListing::obstacles_in`]), so the picture
+    /// does not depend on streaming. Any `&dyn Scene` qualifies. Returns a
+    /// standalone SVG document.
+    pub fn top_down<S: Track + ObstacleListing + ?Sized>(
+        scene: &S,
         x_range: (f64, f64),
         trajectory: &[Vector3<f64>],
         crashes: &[Vector3<f64>],

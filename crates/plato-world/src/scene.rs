@@ -1,4 +1,15 @@
-//! The [`Scene`] trait and its query results.
+//! The world traits and their query results.
+//!
+//! - [`Geometry`]: the open geometric core (signed distance of a sphere,
+//!   ray casts, collision). Sensors need nothing else; implement it for
+//!   any shape (see the crate-level example).
+//! - [`Track`]: an endless world along +x streamed around the vehicle
+//!   (window, centre line, free positions).
+//! - [`ObstacleListing`]: the world's obstacles as the crate's closed
+//!   [`Obstacle`] enum (pictures, oracle maps).
+//! - [`Scene`]: all three, implemented automatically (blanket impl) for
+//!   every type that has them; `&dyn Scene` and `Box<dyn Scene + Send +
+//!   Sync>` are what the trainer holds.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -31,7 +42,7 @@ pub struct RayHit {
 /// How far around the vehicle obstacles are kept (m).
 ///
 /// The streamed window is `[x - behind, x + ahead]` around the last
-/// position passed to [`Scene::advance`], widened outward to multiples of
+/// position passed to [`Track::advance`], widened outward to multiples of
 /// `chunk` so that the spatial index is rebuilt at most once per `chunk`
 /// metres of travel.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -90,6 +101,43 @@ impl StreamingConfig {
             "(0, 1e6] m",
         )
     }
+
+    /// Checks that a sensor of `range` (m, e.g. [`crate::Sensor::max_range`])
+    /// sees, in every orientation, every obstacle within its range once the
+    /// world has been advanced to the sensor's position ([`Track::advance`]).
+    ///
+    /// The window keeps at least `behind` behind and `ahead` ahead of that
+    /// position (widened outward to chunks), so `behind >= range` and
+    /// `ahead >= range` suffice. This is the orientation-free condition an
+    /// omnidirectional (e.g. 360°) sensor needs; a forward-looking sensor
+    /// may get by with less, which is why the sensors also check their
+    /// actual ray fan at every reading (see [`Geometry::coverage`] and
+    /// [`WorldError::BeyondCoverage`]). The error names the field and the
+    /// allowed range; a `range` that is not finite and non-negative is
+    /// rejected as `"sensor range"`.
+    pub fn check_sensor_range(&self, range: f64) -> Result<(), WorldError> {
+        check_range(
+            "sensor range",
+            range,
+            0.0,
+            Self::MAX_LENGTH,
+            false,
+            "[0, 1e6] m",
+        )?;
+        for (field, value) in [
+            ("StreamingConfig::behind", self.behind),
+            ("StreamingConfig::ahead", self.ahead),
+        ] {
+            if value.is_nan() || value < range {
+                return Err(WorldError::InvalidParameter {
+                    field,
+                    value,
+                    allowed: format!("[{range}, 1e6] m (at least the sensor range, {range} m)"),
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A point of the track's centre line.
@@ -101,40 +149,35 @@ pub struct TrackPoint {
     pub heading: f64,
 }
 
-/// An endless obstacle world along +x.
+/// The open geometric core of a world: the queries a sensor or a cost
+/// function makes.
 ///
-/// Conventions: world frame with z up, metres; the track starts at x = 0
-/// and runs along +x; the ground is the plane z = 0 and is part of every
-/// query (signed distance, collision, rays). There is no ceiling.
-///
-/// Queries are answered from the obstacles of the streamed window (see
-/// [`StreamingConfig`]); call [`Scene::advance`] with the vehicle position
-/// so that the window covers the region being queried. Obstacles outside
-/// the window are invisible to queries (use [`Scene::streamed_range`] to
-/// check). [`Scene::free_position`] and [`Scene::obstacles_in`] do not
-/// depend on the window: they regenerate the region from the seed.
-pub trait Scene {
+/// Conventions: world frame, metres. What counts as an obstacle is up to
+/// the implementation (the crate's worlds include the ground plane z = 0
+/// in every query). Two methods are required, [`Geometry::signed_distance`]
+/// and [`Geometry::cast_ray`]; the batched [`Geometry::cast_rays`] and
+/// [`Geometry::collides`] default to them, and [`Geometry::coverage`]
+/// defaults to all of space. Object safe: usable as `&dyn Geometry`, and
+/// every `&dyn Scene` coerces to it.
+pub trait Geometry {
     /// Signed distance (m) from the surface of the sphere of `radius` (m)
-    /// centred at `centre` to the nearest obstacle or the ground, negative
-    /// when penetrating, with its gradient w.r.t. the centre.
+    /// centred at `centre` to the nearest obstacle, negative when
+    /// penetrating, with its gradient w.r.t. the centre.
     ///
-    /// Penetration depth inside overlapping obstacles is the deepest single
-    /// obstacle's (the minimum over obstacles of their signed distances).
-    /// A non-finite centre, or a `radius` that is NaN, infinite or
-    /// negative (not a sphere), returns distance `-inf` and gradient +z: an
-    /// invalid query reads as a failure (penetration), never as a NaN
-    /// distance or as free space.
+    /// The crate's worlds: the ground counts as an obstacle; penetration
+    /// depth inside overlapping obstacles is the deepest single obstacle's
+    /// (the minimum over obstacles of their signed distances). A
+    /// non-finite centre, or a `radius` that is NaN, infinite or negative
+    /// (not a sphere), returns distance `-inf` and gradient +z: an invalid
+    /// query reads as a failure (penetration), never as a NaN distance or
+    /// as free space.
     fn signed_distance(&self, centre: &Vector3<f64>, radius: f64) -> SignedDistance;
 
-    /// Whether the sphere of `radius` (m) at `centre` touches or penetrates
-    /// an obstacle or the ground (distance <= 0). Non-finite centres and
-    /// NaN, infinite or negative radii collide (see
-    /// [`Scene::signed_distance`]).
-    fn collides(&self, centre: &Vector3<f64>, radius: f64) -> bool;
-
-    /// Closest hit of the ray `origin + t direction`, `0 <= t <= max_distance`
-    /// (m), with obstacles or the ground; `direction` must be unit length.
-    /// Returns `None` for non-finite input.
+    /// Closest hit of the ray `origin + t direction`, `0 <= t <=
+    /// max_distance` (m), with an obstacle; `direction` must be unit length.
+    /// The crate's worlds return `None` for non-finite input and, for a ray
+    /// starting inside an obstacle or below the ground, distance 0 with
+    /// normal `-direction`.
     fn cast_ray(
         &self,
         origin: &Vector3<f64>,
@@ -144,7 +187,8 @@ pub trait Scene {
 
     /// Casts several rays from one origin; `out[i]` receives the hit of
     /// `directions[i]` (extra entries of the longer slice are ignored).
-    /// The default loops over [`Scene::cast_ray`].
+    /// The default loops over [`Geometry::cast_ray`]; the crate's worlds
+    /// override it with one broad-phase traversal per batch (same results).
     fn cast_rays(
         &self,
         origin: &Vector3<f64>,
@@ -157,10 +201,56 @@ pub trait Scene {
         }
     }
 
+    /// Whether the sphere of `radius` (m) at `centre` touches or penetrates
+    /// an obstacle. The default is `signed_distance(centre, radius).distance
+    /// <= 0`, a NaN distance counting as a collision; the crate's worlds
+    /// override it with an early-exit search (same answer; non-finite
+    /// centres and NaN, infinite or negative radii collide).
+    fn collides(&self, centre: &Vector3<f64>, radius: f64) -> bool {
+        let distance = self.signed_distance(centre, radius).distance;
+        distance.is_nan() || distance <= 0.0
+    }
+
+    /// The axis-aligned box `(lo, hi)` (m, world frame, bounds inclusive)
+    /// inside which the queries see every obstacle: a ray segment or a
+    /// sphere inside it is answered exactly. The default is all of space
+    /// (infinite bounds), right for any geometry that holds all of its
+    /// obstacles. The crate's streamed worlds return their window
+    /// `x in [streamed_range]` (unbounded in y and z): an obstacle outside
+    /// it is invisible. The sensors check their ray fans against it and
+    /// report [`WorldError::BeyondCoverage`] instead of silently missing
+    /// obstacles.
+    fn coverage(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            Vector3::repeat(f64::NEG_INFINITY),
+            Vector3::repeat(f64::INFINITY),
+        )
+    }
+}
+
+/// An endless world along +x, streamed around the vehicle.
+///
+/// Conventions: world frame with z up, metres; the track starts at x = 0
+/// and runs along +x.
+///
+/// The geometric queries ([`Geometry`]) are answered from the obstacles of
+/// the streamed window (see [`StreamingConfig`]); call [`Track::advance`]
+/// with the vehicle position so that the window covers the region being
+/// queried. Obstacles outside the window are invisible to queries (see
+/// [`Track::streamed_range`] and [`Geometry::coverage`]; the sensors refuse
+/// to read past it). [`Track::free_position`] does not depend on the
+/// window: it regenerates the region from the seed.
+pub trait Track {
     /// Streams the world around `position`: makes sure obstacles exist over
     /// `[x - behind, x + ahead]` and drops those further behind. Cheap when
     /// the window did not move by a chunk. Non-finite positions are ignored.
     fn advance(&mut self, position: &Vector3<f64>);
+
+    /// The x range (m) currently covered by the streamed window.
+    fn streamed_range(&self) -> (f64, f64);
+
+    /// Centre line of the track at longitudinal coordinate `x` (m).
+    fn track_point(&self, x: f64) -> TrackPoint;
 
     /// A deterministic collision-free point near longitudinal coordinate `x`
     /// (m) at `height` (m) with at least `clearance` (m) to every obstacle
@@ -169,18 +259,40 @@ pub trait Scene {
     /// steps). Independent of the streamed window. `None` when nothing
     /// fits (e.g. `height < clearance`).
     fn free_position(&self, x: f64, height: f64, clearance: f64) -> Option<Vector3<f64>>;
+}
 
-    /// The obstacles of the current streamed window.
+/// The obstacles of a world as the crate's closed [`Obstacle`] enum, for
+/// pictures ([`crate::svg::top_down`]) and oracle maps.
+///
+/// Kept out of [`Geometry`] so that the core stays open to any shape, and
+/// out of [`Track`] so that a streamed world of other shapes need not
+/// express them as [`Obstacle`]s.
+pub trait ObstacleListing {
+    /// The obstacles the geometric queries currently see (for a streamed
+    /// world: those of the streamed window).
     fn obstacles(&self) -> &[Obstacle];
 
     /// All obstacles whose x extent intersects `[x_min, x_max]`, regenerated
     /// from the seed (independent of streaming), in a canonical order. Empty
     /// for non-finite or reversed bounds and for spans of 1e6 m or more.
     fn obstacles_in(&self, x_min: f64, x_max: f64) -> Vec<Obstacle>;
-
-    /// The x range (m) currently covered by the streamed window.
-    fn streamed_range(&self) -> (f64, f64);
-
-    /// Centre line of the track at longitudinal coordinate `x` (m).
-    fn track_point(&self, x: f64) -> TrackPoint;
 }
+
+/// An endless obstacle world along +x: [`Geometry`] + [`Track`] +
+/// [`ObstacleListing`].
+///
+/// Implemented automatically for every type with the three (there is
+/// nothing else to implement); the crate's [`crate::Forest`],
+/// [`crate::Canyon`] and [`crate::Switching`] are scenes. Object safe:
+/// `&dyn Scene` and `Box<dyn Scene + Send + Sync>` call the methods of all
+/// three traits without importing them, and coerce to `&dyn Geometry`
+/// (what the sensors take). Calling them on a concrete type needs the
+/// traits in scope: `use plato_world::prelude::*;`.
+///
+/// Conventions of the crate's worlds: world frame with z up, metres; the
+/// track starts at x = 0 and runs along +x; the ground is the plane z = 0
+/// and is part of every query (signed distance, collision, rays). There is
+/// no ceiling.
+pub trait Scene: Geometry + Track + ObstacleListing {}
+
+impl<T: Geometry + Track + ObstacleListing + ?Sized> Scene for T {}

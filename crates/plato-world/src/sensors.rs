@@ -1,7 +1,11 @@
 //! Sensors (laser fan, camera) and the observation builder.
 //!
 //! Body frame: x forward, y left, z up; the sensors sit at the vehicle's
-//! centre. World frame: z up (see [`crate::Scene`]).
+//! centre. World frame: z up (see [`crate::Scene`]). The sensors need only
+//! the geometric core ([`Geometry`]), so they read any implementation of
+//! it, and they refuse (with [`WorldError::BeyondCoverage`]) to cast a ray
+//! that leaves the region the geometry covers ([`Geometry::coverage`]: a
+//! streamed world's window) instead of silently missing obstacles there.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::RngCore;
@@ -9,7 +13,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{WorldError, check_non_negative, check_range};
-use crate::scene::{RayHit, Scene};
+use crate::scene::{Geometry, RayHit};
 
 /// A sensor that writes `dim()` values per reading.
 ///
@@ -18,37 +22,57 @@ pub trait Sensor {
     /// Number of values written by [`Sensor::sense`].
     fn dim(&self) -> usize;
 
-    /// Reads the scene from the vehicle pose (`position` in the world frame,
-    /// m; `orientation` rotates body vectors into the world frame) and
-    /// writes `dim()` values into `out[..dim()]` (a shorter `out` receives a
-    /// prefix). Noise is drawn from `rng` only when its sigma is positive.
+    /// Largest distance (m) from the sensor at which it queries the
+    /// geometry (the length of its rays); 0 for a sensor that does not
+    /// query it. With a streamed world,
+    /// [`StreamingConfig::check_sensor_range`](crate::StreamingConfig::check_sensor_range)
+    /// of this value guarantees complete readings in every orientation.
+    fn max_range(&self) -> f64;
+
+    /// Reads `geometry` from the vehicle pose (`position` in the world
+    /// frame, m; `orientation` rotates body vectors into the world frame)
+    /// and writes `dim()` values into `out[..dim()]` (a shorter `out`
+    /// receives a prefix). Noise is drawn from `rng` only when its sigma is
+    /// positive.
+    ///
+    /// # Errors
+    /// [`WorldError::BeyondCoverage`] when a ray segment (the full range,
+    /// from this pose) leaves [`Geometry::coverage`], e.g. a streamed world
+    /// not advanced to `position` or a window shorter than the range in the
+    /// direction looked at. `out` may then be partly written and `rng`
+    /// partly used. A non-finite position is not checked: its rays keep
+    /// the geometry's fallback for non-finite input (the crate's worlds:
+    /// no hit, so the laser reads its range and the camera the sky).
     fn sense(
         &self,
-        scene: &dyn Scene,
+        geometry: &dyn Geometry,
         position: &Vector3<f64>,
         orientation: &UnitQuaternion<f64>,
         rng: &mut dyn RngCore,
         out: &mut [f64],
-    );
+    ) -> Result<(), WorldError>;
 }
 
 impl<S: Sensor + ?Sized> Sensor for Box<S> {
     fn dim(&self) -> usize {
         (**self).dim()
     }
+    fn max_range(&self) -> f64 {
+        (**self).max_range()
+    }
     fn sense(
         &self,
-        scene: &dyn Scene,
+        geometry: &dyn Geometry,
         position: &Vector3<f64>,
         orientation: &UnitQuaternion<f64>,
         rng: &mut dyn RngCore,
         out: &mut [f64],
-    ) {
-        (**self).sense(scene, position, orientation, rng, out)
+    ) -> Result<(), WorldError> {
+        (**self).sense(geometry, position, orientation, rng, out)
     }
 }
 
-/// Rays cast per [`Scene::cast_rays`] call by the sensors (stack buffers).
+/// Rays cast per [`Geometry::cast_rays`] call by the sensors (stack buffers).
 const RAY_CHUNK: usize = 128;
 
 #[inline]
@@ -156,21 +180,28 @@ impl Sensor for Laser {
         self.config.beams
     }
 
+    fn max_range(&self) -> f64 {
+        self.config.range
+    }
+
     fn sense(
         &self,
-        scene: &dyn Scene,
+        geometry: &dyn Geometry,
         position: &Vector3<f64>,
         orientation: &UnitQuaternion<f64>,
         rng: &mut dyn RngCore,
         out: &mut [f64],
-    ) {
+    ) -> Result<(), WorldError> {
         let range = self.config.range;
         cast_fan(
-            scene,
-            position,
-            orientation,
-            &self.directions,
-            range,
+            geometry,
+            Fan {
+                field: "LaserConfig::range",
+                position,
+                orientation,
+                directions: &self.directions,
+                range,
+            },
             out,
             &mut |hit, _| {
                 let r = hit.map_or(range, |h| h.distance) + gaussian(rng, self.config.noise_sigma);
@@ -180,7 +211,7 @@ impl Sensor for Laser {
                     range
                 }
             },
-        );
+        )
     }
 }
 
@@ -384,21 +415,28 @@ impl Sensor for Camera {
         self.config.rows * self.config.cols
     }
 
+    fn max_range(&self) -> f64 {
+        self.config.range
+    }
+
     fn sense(
         &self,
-        scene: &dyn Scene,
+        geometry: &dyn Geometry,
         position: &Vector3<f64>,
         orientation: &UnitQuaternion<f64>,
         rng: &mut dyn RngCore,
         out: &mut [f64],
-    ) {
+    ) -> Result<(), WorldError> {
         let c = &self.config;
         cast_fan(
-            scene,
-            position,
-            orientation,
-            &self.directions,
-            c.range,
+            geometry,
+            Fan {
+                field: "CameraConfig::range",
+                position,
+                orientation,
+                directions: &self.directions,
+                range: c.range,
+            },
             out,
             &mut |hit, w| {
                 let v = match hit {
@@ -422,35 +460,98 @@ impl Sensor for Camera {
                     c.sky
                 }
             },
-        );
+        )
     }
 }
 
-/// Casts the body-frame ray fan `directions` (rotated into the world by
-/// `orientation`) from `position` in batches of `RAY_CHUNK` (stack buffers,
-/// no allocation) and writes `reading(hit, world_direction)` of ray `i`
-/// into `out[i]`.
-fn cast_fan(
-    scene: &dyn Scene,
-    position: &Vector3<f64>,
-    orientation: &UnitQuaternion<f64>,
-    directions: &[Vector3<f64>],
+/// A body-frame ray fan placed at a pose.
+struct Fan<'a> {
+    /// The sensor's range field, named by [`WorldError::BeyondCoverage`].
+    field: &'static str,
+    position: &'a Vector3<f64>,
+    orientation: &'a UnitQuaternion<f64>,
+    directions: &'a [Vector3<f64>],
     range: f64,
+}
+
+impl Fan<'_> {
+    /// Largest ray length (m) keeping every ray segment of the fan inside
+    /// the box `[lo, hi]` (0 when the origin is outside it). Error path only.
+    fn allowed_range(&self, lo: &Vector3<f64>, hi: &Vector3<f64>) -> f64 {
+        let p = self.position;
+        if (0..3).any(|k| p[k] < lo[k] || p[k] > hi[k]) {
+            return 0.0;
+        }
+        let mut allowed = self.range;
+        for d in self.directions {
+            let w = self.orientation * d;
+            for k in 0..3 {
+                if w[k] < 0.0 {
+                    allowed = allowed.min((p[k] - lo[k]) / -w[k]);
+                } else if w[k] > 0.0 {
+                    allowed = allowed.min((hi[k] - p[k]) / w[k]);
+                }
+            }
+        }
+        allowed.max(0.0)
+    }
+
+    fn beyond_coverage(&self, lo: &Vector3<f64>, hi: &Vector3<f64>) -> WorldError {
+        WorldError::BeyondCoverage {
+            field: self.field,
+            value: self.range,
+            allowed: self.allowed_range(lo, hi),
+        }
+    }
+}
+
+/// Whether `p` is outside the box `[lo, hi]` (a NaN coordinate is not).
+#[inline(always)]
+fn outside(p: &Vector3<f64>, lo: &Vector3<f64>, hi: &Vector3<f64>) -> bool {
+    (p.x < lo.x || p.x > hi.x) || (p.y < lo.y || p.y > hi.y) || (p.z < lo.z || p.z > hi.z)
+}
+
+/// Casts the fan (body-frame directions rotated into the world by the
+/// orientation) from its position in batches of `RAY_CHUNK` (stack buffers,
+/// no allocation) and writes `reading(hit, world_direction)` of ray `i`
+/// into `out[i]`. Each batch is first checked against
+/// [`Geometry::coverage`]: every ray segment of full range must lie inside
+/// it (the box is convex, so its two ends suffice).
+fn cast_fan(
+    geometry: &dyn Geometry,
+    fan: Fan<'_>,
     out: &mut [f64],
     reading: &mut dyn FnMut(Option<&RayHit>, &Vector3<f64>) -> f64,
-) {
+) -> Result<(), WorldError> {
+    let (lo, hi) = geometry.coverage();
+    let position = fan.position;
+    // Non-finite positions keep the queries' documented fallbacks.
+    let check = position.iter().all(|v| v.is_finite());
+    if check && outside(position, &lo, &hi) {
+        return Err(fan.beyond_coverage(&lo, &hi));
+    }
     let mut world = [Vector3::zeros(); RAY_CHUNK];
     let mut hits = [None; RAY_CHUNK];
-    for (dirs, outs) in directions.chunks(RAY_CHUNK).zip(out.chunks_mut(RAY_CHUNK)) {
+    for (dirs, outs) in fan
+        .directions
+        .chunks(RAY_CHUNK)
+        .zip(out.chunks_mut(RAY_CHUNK))
+    {
         let n = dirs.len().min(outs.len());
+        let mut leaves = false;
         for (w, d) in world.iter_mut().zip(&dirs[..n]) {
-            *w = orientation * d;
+            *w = fan.orientation * d;
+            leaves |= check && outside(&(position + *w * fan.range), &lo, &hi);
         }
-        scene.cast_rays(position, &world[..n], range, &mut hits[..n]);
+        if leaves {
+            return Err(fan.beyond_coverage(&lo, &hi));
+        }
+        geometry.cast_rays(position, &world[..n], fan.range, &mut hits[..n]);
         for ((o, h), w) in outs.iter_mut().zip(&hits[..n]).zip(&world[..n]) {
             *o = reading(h.as_ref(), w);
         }
     }
+    Ok(())
 }
 
 /// Configuration of either sensor (serde-friendly).
@@ -488,17 +589,23 @@ impl Sensor for AnySensor {
             AnySensor::Camera(s) => s.dim(),
         }
     }
+    fn max_range(&self) -> f64 {
+        match self {
+            AnySensor::Laser(s) => s.max_range(),
+            AnySensor::Camera(s) => s.max_range(),
+        }
+    }
     fn sense(
         &self,
-        scene: &dyn Scene,
+        geometry: &dyn Geometry,
         position: &Vector3<f64>,
         orientation: &UnitQuaternion<f64>,
         rng: &mut dyn RngCore,
         out: &mut [f64],
-    ) {
+    ) -> Result<(), WorldError> {
         match self {
-            AnySensor::Laser(s) => s.sense(scene, position, orientation, rng, out),
-            AnySensor::Camera(s) => s.sense(scene, position, orientation, rng, out),
+            AnySensor::Laser(s) => s.sense(geometry, position, orientation, rng, out),
+            AnySensor::Camera(s) => s.sense(geometry, position, orientation, rng, out),
         }
     }
 }
@@ -604,11 +711,18 @@ impl<S: Sensor> ObservationBuilder<S> {
         PROPRIOCEPTIVE_DIM + self.sensor.dim() + self.command_dim
     }
 
-    /// Writes one observation into `out` (length [`Self::dim`]). `command`
+    /// Writes one observation of `geometry` (any [`Geometry`]; a `&dyn
+    /// Scene` coerces to it) into `out` (length [`Self::dim`]). `command`
     /// must have length [`Self::command_dim`]. Does not allocate.
+    ///
+    /// # Errors
+    /// [`WorldError::LengthMismatch`] for a wrong `out` or `command` length
+    /// (checked first, nothing written); the sensor's errors
+    /// ([`Sensor::sense`]: [`WorldError::BeyondCoverage`] when its rays
+    /// leave the geometry's coverage from this pose).
     pub fn build(
         &self,
-        scene: &dyn Scene,
+        geometry: &dyn Geometry,
         state: &Kinematics,
         command: &[f64],
         rng: &mut dyn RngCore,
@@ -643,12 +757,12 @@ impl<S: Sensor> ObservationBuilder<S> {
         }
         let n = self.sensor.dim();
         self.sensor.sense(
-            scene,
+            geometry,
             &state.position,
             &state.orientation,
             rng,
             &mut out[PROPRIOCEPTIVE_DIM..PROPRIOCEPTIVE_DIM + n],
-        );
+        )?;
         out[PROPRIOCEPTIVE_DIM + n..].copy_from_slice(command);
         Ok(())
     }

@@ -240,6 +240,17 @@ impl Streamer {
         self.range
     }
 
+    /// The streamed window as a box: every obstacle meeting `x in [xa, xb]`
+    /// is indexed (the generators return all obstacles whose x extent meets
+    /// the window), unbounded in y and z.
+    pub fn coverage(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let (xa, xb) = self.range;
+        (
+            Vector3::new(xa, f64::NEG_INFINITY, f64::NEG_INFINITY),
+            Vector3::new(xb, f64::INFINITY, f64::INFINITY),
+        )
+    }
+
     pub fn obstacles(&self) -> &[Obstacle] {
         self.index.obstacles()
     }
@@ -325,19 +336,18 @@ impl Streamer {
     }
 }
 
-/// Implements [`crate::Scene`] for a wrapper with an `inner: Streamer` field.
+/// Implements [`crate::Geometry`], [`crate::Track`] and
+/// [`crate::ObstacleListing`] (hence [`crate::Scene`]) for a wrapper with an
+/// `inner: Streamer` field.
 macro_rules! impl_scene {
     ($t:ty) => {
-        impl $crate::scene::Scene for $t {
+        impl $crate::scene::Geometry for $t {
             fn signed_distance(
                 &self,
                 centre: &nalgebra::Vector3<f64>,
                 radius: f64,
             ) -> $crate::scene::SignedDistance {
                 self.inner.signed_distance(centre, radius)
-            }
-            fn collides(&self, centre: &nalgebra::Vector3<f64>, radius: f64) -> bool {
-                self.inner.collides(centre, radius)
             }
             fn cast_ray(
                 &self,
@@ -356,8 +366,22 @@ macro_rules! impl_scene {
             ) {
                 self.inner.cast_rays(origin, directions, max_distance, out)
             }
+            fn collides(&self, centre: &nalgebra::Vector3<f64>, radius: f64) -> bool {
+                self.inner.collides(centre, radius)
+            }
+            fn coverage(&self) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+                self.inner.coverage()
+            }
+        }
+        impl $crate::scene::Track for $t {
             fn advance(&mut self, position: &nalgebra::Vector3<f64>) {
                 self.inner.advance(position)
+            }
+            fn streamed_range(&self) -> (f64, f64) {
+                self.inner.streamed_range()
+            }
+            fn track_point(&self, x: f64) -> $crate::scene::TrackPoint {
+                self.inner.track_point(x)
             }
             fn free_position(
                 &self,
@@ -367,17 +391,13 @@ macro_rules! impl_scene {
             ) -> Option<nalgebra::Vector3<f64>> {
                 self.inner.free_position(x, height, clearance)
             }
+        }
+        impl $crate::scene::ObstacleListing for $t {
             fn obstacles(&self) -> &[$crate::geometry::Obstacle] {
                 self.inner.obstacles()
             }
             fn obstacles_in(&self, x_min: f64, x_max: f64) -> Vec<$crate::geometry::Obstacle> {
                 self.inner.obstacles_in(x_min, x_max)
-            }
-            fn streamed_range(&self) -> (f64, f64) {
-                self.inner.streamed_range()
-            }
-            fn track_point(&self, x: f64) -> $crate::scene::TrackPoint {
-                self.inner.track_point(x)
             }
         }
     };

@@ -1,7 +1,8 @@
 //! Canyon geometry: heading bounds, width, continuity.
 
 use nalgebra::Vector3;
-use plato_world::{Canyon, CanyonConfig, Obstacle, Scene, WallBox};
+use plato_world::prelude::*;
+use plato_world::{Canyon, CanyonConfig, Obstacle, WallBox};
 
 fn walls(c: &Canyon, x0: f64, x1: f64) -> Vec<WallBox> {
     c.obstacles_in(x0, x1)

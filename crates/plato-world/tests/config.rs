@@ -9,6 +9,7 @@ fn field_of(e: WorldError) -> &'static str {
     match e {
         WorldError::InvalidParameter { field, .. } => field,
         WorldError::LengthMismatch { what, .. } => what,
+        other => panic!("unexpected error: {other}"),
     }
 }
 

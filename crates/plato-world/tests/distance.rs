@@ -4,7 +4,8 @@
 use std::sync::LazyLock;
 
 use nalgebra::Vector3;
-use plato_world::{Canyon, CanyonConfig, Forest, ForestConfig, Scene};
+use plato_world::prelude::*;
+use plato_world::{Canyon, CanyonConfig, Forest, ForestConfig};
 use proptest::prelude::*;
 
 use crate::reference::sd_scene;

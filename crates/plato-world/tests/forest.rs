@@ -1,6 +1,7 @@
 //! Forest statistics and layout.
 
-use plato_world::{Forest, ForestConfig, Obstacle, Scene};
+use plato_world::prelude::*;
+use plato_world::{Forest, ForestConfig, Obstacle};
 
 /// Tree centres whose x extent meets `[x0, x1]`.
 pub fn centres(forest: &Forest, x0: f64, x1: f64) -> Vec<[f64; 2]> {

@@ -2,9 +2,10 @@
 //! streaming windows, far canyon queries, invalid sphere radii.
 
 use nalgebra::Vector3;
+use plato_world::prelude::*;
 use plato_world::{
-    Canyon, CanyonConfig, Forest, ForestConfig, MAX_CANYON_SEGMENTS, Scene, StreamingConfig,
-    Switching, SwitchingConfig, WorldError,
+    Canyon, CanyonConfig, Forest, ForestConfig, MAX_CANYON_SEGMENTS, StreamingConfig, Switching,
+    SwitchingConfig, WorldError,
 };
 
 fn rejected_field(r: Result<(), WorldError>) -> (&'static str, String) {

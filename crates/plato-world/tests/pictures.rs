@@ -1,7 +1,8 @@
 //! SVG and PGM output.
 
 use nalgebra::Vector3;
-use plato_world::{Canyon, CanyonConfig, Forest, ForestConfig, Scene, camera_frame_pgm, svg};
+use plato_world::prelude::*;
+use plato_world::{Canyon, CanyonConfig, Forest, ForestConfig, camera_frame_pgm, svg};
 
 #[test]
 fn top_down_draws_every_obstacle_trajectory_and_crash() {

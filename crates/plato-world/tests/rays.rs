@@ -1,8 +1,9 @@
 //! Ray casts against independent analytic references.
 
 use nalgebra::Vector3;
+use plato_world::prelude::*;
 use plato_world::{
-    Canyon, CanyonConfig, Forest, ForestConfig, Obstacle, Scene, Switching, SwitchingConfig,
+    Canyon, CanyonConfig, Forest, ForestConfig, Obstacle, Switching, SwitchingConfig,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

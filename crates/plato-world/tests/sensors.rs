@@ -1,9 +1,10 @@
 //! Sensors and observations.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use plato_world::prelude::*;
 use plato_world::{
     AnySensor, Camera, CameraConfig, Forest, ForestConfig, Kinematics, Laser, LaserConfig,
-    ObservationBuilder, ProprioceptiveNoise, Scene, Sensor, SensorConfig, WorldError,
+    ObservationBuilder, ProprioceptiveNoise, SensorConfig, StreamingConfig, WorldError,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -50,7 +51,7 @@ fn laser_reads_ray_casts_along_the_documented_fan() {
     let (p, q) = pose();
     let laser = Laser::new(LaserConfig::default()).unwrap();
     let mut out = vec![0.0; 30];
-    laser.sense(&f, &p, &q, &mut rng(), &mut out);
+    laser.sense(&f, &p, &q, &mut rng(), &mut out).unwrap();
     let mut hits = 0;
     for (i, &r) in out.iter().enumerate() {
         // Beam 0 looks right (-90°), beam 29 left (+90°).
@@ -70,7 +71,9 @@ fn laser_without_hits_reads_max_range_and_noise_is_clamped() {
     let p = Vector3::new(30.0, 0.0, 10.5);
     let laser = Laser::new(LaserConfig::default()).unwrap();
     let mut out = vec![0.0; 30];
-    laser.sense(&f, &p, &UnitQuaternion::identity(), &mut rng(), &mut out);
+    laser
+        .sense(&f, &p, &UnitQuaternion::identity(), &mut rng(), &mut out)
+        .unwrap();
     assert!(out.iter().all(|&r| r == 5.0));
     let noisy = Laser::new(LaserConfig {
         noise_sigma: 1.0,
@@ -80,11 +83,11 @@ fn laser_without_hits_reads_max_range_and_noise_is_clamped() {
     let (p, q) = pose();
     let mut a = vec![0.0; 30];
     let mut b = vec![0.0; 30];
-    noisy.sense(&f, &p, &q, &mut rng(), &mut a);
-    noisy.sense(&f, &p, &q, &mut rng(), &mut b);
+    noisy.sense(&f, &p, &q, &mut rng(), &mut a).unwrap();
+    noisy.sense(&f, &p, &q, &mut rng(), &mut b).unwrap();
     assert_eq!(a, b, "same rng seed, same noise");
     assert!(a.iter().all(|&r| (0.0..=5.0).contains(&r)));
-    laser.sense(&f, &p, &q, &mut rng(), &mut b);
+    laser.sense(&f, &p, &q, &mut rng(), &mut b).unwrap();
     assert!(a.iter().zip(&b).any(|(x, y)| x != y), "noise had no effect");
 }
 
@@ -98,7 +101,7 @@ fn camera_pixels_follow_the_documented_layout_and_shading() {
     };
     let cam = Camera::new(cfg).unwrap();
     let mut out = vec![0.0; 100];
-    cam.sense(&f, &p, &q, &mut rng(), &mut out);
+    cam.sense(&f, &p, &q, &mut rng(), &mut out).unwrap();
     let light = Vector3::from(cfg.light_direction).normalize();
     let fog_norm = 1.0 - (-cfg.range / cfg.fog_distance).exp();
     for r in 0..5 {
@@ -132,9 +135,19 @@ fn camera_pixels_follow_the_documented_layout_and_shading() {
 
 #[test]
 fn camera_sees_sky_above_and_ground_below() {
-    let f = forest();
-    // In the start corridor looking back (-x), where nothing stands.
+    // In the start corridor looking back (-x), where nothing stands; the
+    // 20 m camera looking back needs a window reaching 20 m behind.
+    let mut f = Forest::new(ForestConfig {
+        seed: 31,
+        streaming: StreamingConfig {
+            behind: 20.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    })
+    .unwrap();
     let p = Vector3::new(1.0, 0.0, 1.5);
+    f.advance(&p);
     let q = UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::PI);
     let cam = Camera::new(CameraConfig {
         noise_sigma: 0.0,
@@ -142,13 +155,13 @@ fn camera_sees_sky_above_and_ground_below() {
     })
     .unwrap();
     let mut out = vec![0.0; 100];
-    cam.sense(&f, &p, &q, &mut rng(), &mut out);
+    cam.sense(&f, &p, &q, &mut rng(), &mut out).unwrap();
     // Row 0 (top, +10° elevation) is sky; row 4 (bottom, -10°) ground, darker.
     assert!(out[..20].iter().all(|&v| v == 0.9));
     assert!(out[80..].iter().all(|&v| v < 0.9 && v > 0.0));
     let noisy = Camera::new(CameraConfig::default()).unwrap();
     let mut n = vec![0.0; 100];
-    noisy.sense(&f, &p, &q, &mut rng(), &mut n);
+    noisy.sense(&f, &p, &q, &mut rng(), &mut n).unwrap();
     let spread = n
         .iter()
         .zip(&out)
@@ -191,7 +204,7 @@ fn observation_layout_and_frames() {
     assert!((vb[0] - 2.0).abs() < 1e-12 && vb[1].abs() < 1e-12 && (vb[2] - 0.5).abs() < 1e-12);
     assert_eq!(&out[7..10], &[0.1, 0.2, 0.3]);
     let mut ranges = vec![0.0; 30];
-    laser.sense(&f, &p, &neg, &mut rng(), &mut ranges);
+    laser.sense(&f, &p, &neg, &mut rng(), &mut ranges).unwrap();
     assert_eq!(&out[10..40], ranges.as_slice());
     assert_eq!(&out[40..], &[2.0, 0.0, 0.0]);
     // Wrong lengths are errors, not panics.
@@ -241,12 +254,14 @@ fn scene_is_object_safe() {
     let laser = Laser::new(LaserConfig::default()).unwrap();
     let sensor: &dyn Sensor = &laser;
     let mut out = vec![0.0; sensor.dim()];
-    sensor.sense(
-        scene,
-        &Vector3::new(1.0, 0.0, 1.5),
-        &UnitQuaternion::identity(),
-        &mut rng(),
-        &mut out,
-    );
+    sensor
+        .sense(
+            scene,
+            &pose().0,
+            &UnitQuaternion::identity(),
+            &mut rng(),
+            &mut out,
+        )
+        .unwrap();
     assert!(out.iter().all(|&r| r > 0.0 && r <= 5.0));
 }

@@ -1,8 +1,9 @@
 //! Streaming determinism, windows, free positions, switching layout.
 
 use nalgebra::Vector3;
+use plato_world::prelude::*;
 use plato_world::{
-    Canyon, CanyonConfig, Forest, ForestConfig, Obstacle, Scene, StreamingConfig, Switching,
+    Canyon, CanyonConfig, Forest, ForestConfig, Obstacle, StreamingConfig, Switching,
     SwitchingConfig,
 };
 
