@@ -59,6 +59,7 @@ impl Observer {
                 })?;
                 Kind::Sensor(
                     ObservationBuilder::new(sensor)
+                        .ignore_coverage()
                         .with_command(command_dim)
                         .with_noise(noise)
                         .map_err(|e| {

@@ -194,6 +194,7 @@ pub mod error;
 pub mod forest;
 pub mod geometry;
 pub mod index;
+pub mod observation;
 pub mod pictures;
 pub mod scene;
 pub mod sensors;
@@ -205,14 +206,12 @@ pub use error::WorldError;
 pub use forest::{Forest, ForestConfig};
 pub use geometry::{Obstacle, VerticalCylinder, WallBox};
 pub use index::ObstacleIndex;
+pub use observation::{Kinematics, ObservationBuilder, PROPRIOCEPTIVE_DIM, ProprioceptiveNoise};
 pub use pictures::{camera_frame_pgm, svg};
 pub use scene::{
     Geometry, ObstacleListing, RayHit, Scene, SignedDistance, StreamingConfig, Track, TrackPoint,
 };
-pub use sensors::{
-    AnySensor, Camera, CameraConfig, Kinematics, Laser, LaserConfig, ObservationBuilder,
-    PROPRIOCEPTIVE_DIM, ProprioceptiveNoise, Sensor, SensorConfig,
-};
+pub use sensors::{AnySensor, Camera, CameraConfig, Laser, LaserConfig, Sensor, SensorConfig};
 pub use switching::{Switching, SwitchingConfig};
 
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,5 @@
-//! Sensors (laser fan, camera) and the observation builder.
+//! Sensors (laser fan, camera); the observation builder lives in
+//! [`crate::observation`] (re-exported here).
 //!
 //! Body frame: x forward, y left, z up; the sensors sit at the vehicle's
 //! centre. World frame: z up (see [`crate::Scene`]). The sensors need only
@@ -14,6 +15,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{WorldError, check_non_negative, check_range};
 use crate::scene::{Geometry, RayHit};
+
+pub use crate::observation::{
+    Kinematics, ObservationBuilder, PROPRIOCEPTIVE_DIM, ProprioceptiveNoise,
+};
 
 /// A sensor that writes `dim()` values per reading.
 ///
@@ -76,7 +81,7 @@ impl<S: Sensor + ?Sized> Sensor for Box<S> {
 const RAY_CHUNK: usize = 128;
 
 #[inline]
-fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
+pub(crate) fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
     if sigma > 0.0 {
         let z: f64 = StandardNormal.sample(rng);
         sigma * z
@@ -607,163 +612,5 @@ impl Sensor for AnySensor {
             AnySensor::Laser(s) => s.sense(geometry, position, orientation, rng, out),
             AnySensor::Camera(s) => s.sense(geometry, position, orientation, rng, out),
         }
-    }
-}
-
-/// Kinematic state of the vehicle given to [`ObservationBuilder::build`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Kinematics {
-    /// Position, world frame (m).
-    pub position: Vector3<f64>,
-    /// Orientation: rotates body vectors into the world frame.
-    pub orientation: UnitQuaternion<f64>,
-    /// Linear velocity, world frame (m/s).
-    pub linear_velocity: Vector3<f64>,
-    /// Angular velocity, body frame (rad/s).
-    pub angular_velocity: Vector3<f64>,
-}
-
-/// Standard deviations of Gaussian noise on the proprioceptive part of the
-/// observation (defaults 0: the paper does not give levels).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default)]
-pub struct ProprioceptiveNoise {
-    /// On each quaternion component (unitless).
-    pub orientation: f64,
-    /// On each body-frame linear velocity component (m/s).
-    pub linear_velocity: f64,
-    /// On each body-frame angular velocity component (rad/s).
-    pub angular_velocity: f64,
-}
-
-/// Number of proprioceptive values at the start of an observation.
-pub const PROPRIOCEPTIVE_DIM: usize = 10;
-
-/// Writes observations
-/// `[qw, qx, qy, qz, v_body (3), w_body (3), sensor (dim), command (k)]`.
-///
-/// - Orientation quaternion in (w, x, y, z) order, sign chosen so that
-///   `qw >= 0` (q and -q are the same rotation; the learner sees one).
-/// - Linear velocity is given in the world frame and written rotated into
-///   the body frame: `v_body = R^T v_world` (m/s).
-/// - Angular velocity is given and written in the body frame (rad/s).
-/// - Sensor values as documented by the sensor.
-/// - Optional command (e.g. a commanded velocity), copied as given.
-///
-/// Dimensions: 40 for the default laser, 110 for the default camera, plus
-/// the command dimension.
-#[derive(Debug, Clone)]
-pub struct ObservationBuilder<S> {
-    sensor: S,
-    command_dim: usize,
-    noise: ProprioceptiveNoise,
-}
-
-impl<S: Sensor> ObservationBuilder<S> {
-    /// Observations with `sensor` and no command.
-    pub fn new(sensor: S) -> Self {
-        Self {
-            sensor,
-            command_dim: 0,
-            noise: ProprioceptiveNoise::default(),
-        }
-    }
-
-    /// Appends a command of `dim` values to every observation.
-    pub fn with_command(mut self, dim: usize) -> Self {
-        self.command_dim = dim;
-        self
-    }
-
-    /// Sets the proprioceptive noise; sigmas must be finite and >= 0.
-    pub fn with_noise(mut self, noise: ProprioceptiveNoise) -> Result<Self, WorldError> {
-        check_non_negative(
-            "ProprioceptiveNoise::orientation",
-            noise.orientation,
-            "[0, inf)",
-        )?;
-        check_non_negative(
-            "ProprioceptiveNoise::linear_velocity",
-            noise.linear_velocity,
-            "[0, inf) m/s",
-        )?;
-        check_non_negative(
-            "ProprioceptiveNoise::angular_velocity",
-            noise.angular_velocity,
-            "[0, inf) rad/s",
-        )?;
-        self.noise = noise;
-        Ok(self)
-    }
-
-    /// The sensor.
-    pub fn sensor(&self) -> &S {
-        &self.sensor
-    }
-
-    /// Command dimension.
-    pub fn command_dim(&self) -> usize {
-        self.command_dim
-    }
-
-    /// Total observation length: 10 + sensor dim + command dim.
-    pub fn dim(&self) -> usize {
-        PROPRIOCEPTIVE_DIM + self.sensor.dim() + self.command_dim
-    }
-
-    /// Writes one observation of `geometry` (any [`Geometry`]; a `&dyn
-    /// Scene` coerces to it) into `out` (length [`Self::dim`]). `command`
-    /// must have length [`Self::command_dim`]. Does not allocate.
-    ///
-    /// # Errors
-    /// [`WorldError::LengthMismatch`] for a wrong `out` or `command` length
-    /// (checked first, nothing written); the sensor's errors
-    /// ([`Sensor::sense`]: [`WorldError::BeyondCoverage`] when its rays
-    /// leave the geometry's coverage from this pose).
-    pub fn build(
-        &self,
-        geometry: &dyn Geometry,
-        state: &Kinematics,
-        command: &[f64],
-        rng: &mut dyn RngCore,
-        out: &mut [f64],
-    ) -> Result<(), WorldError> {
-        if out.len() != self.dim() {
-            return Err(WorldError::LengthMismatch {
-                what: "observation",
-                got: out.len(),
-                expected: self.dim(),
-            });
-        }
-        if command.len() != self.command_dim {
-            return Err(WorldError::LengthMismatch {
-                what: "command",
-                got: command.len(),
-                expected: self.command_dim,
-            });
-        }
-        let q = state.orientation.quaternion();
-        let s = if q.w < 0.0 { -1.0 } else { 1.0 };
-        let qv = [s * q.w, s * q.i, s * q.j, s * q.k];
-        for i in 0..4 {
-            out[i] = qv[i] + gaussian(rng, self.noise.orientation);
-        }
-        let vb = state
-            .orientation
-            .inverse_transform_vector(&state.linear_velocity);
-        for i in 0..3 {
-            out[4 + i] = vb[i] + gaussian(rng, self.noise.linear_velocity);
-            out[7 + i] = state.angular_velocity[i] + gaussian(rng, self.noise.angular_velocity);
-        }
-        let n = self.sensor.dim();
-        self.sensor.sense(
-            geometry,
-            &state.position,
-            &state.orientation,
-            rng,
-            &mut out[PROPRIOCEPTIVE_DIM..PROPRIOCEPTIVE_DIM + n],
-        )?;
-        out[PROPRIOCEPTIVE_DIM + n..].copy_from_slice(command);
-        Ok(())
     }
 }
