@@ -2,9 +2,11 @@
 
 mod canyon;
 mod config;
+mod coverage;
 mod distance;
 mod forest;
 mod limits;
+mod open_geometry;
 mod pictures;
 mod rays;
 mod reference;
