@@ -100,7 +100,7 @@ struct Flight {
 ///
 /// # Details
 ///
-/// * The world is streamed: [`Scene::advance`] is called with the vehicle's
+/// * The world is streamed: [`Scene::advance`](plato_world::Track::advance) is called with the vehicle's
 ///   position before every step.
 /// * Executed action: `u = μ + L z + σ_u n` (`L Lᵀ = Σ` of the executed
 ///   controller, `z, n ~ N(0, I)`), clamped into the motor box; with
