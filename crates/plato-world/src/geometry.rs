@@ -7,6 +7,10 @@
 //! vertical slab `[0, height]`), ray–box (slab method in the box frame),
 //! point–cylinder and point–box signed distances with their gradients.
 //! No parry3d code is involved at this level.
+//!
+//! These are the crate's own obstacle shapes (the closed [`Obstacle`] enum
+//! of its worlds). The open query interface that any shape can implement is
+//! the [`crate::Geometry`] trait.
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};

@@ -54,18 +54,23 @@
 //!
 //! A ray leaving the streamed window would silently miss the obstacles
 //! beyond it, so the window is exposed to the sensors as
-//! [`Geometry::coverage`] (`x` in [`Track::streamed_range`]) and every
-//! reading checks its whole ray fan, at full range from the current pose,
-//! against it: [`Sensor::sense`] and [`ObservationBuilder::build`] return
-//! [`WorldError::BeyondCoverage`] (naming the range field and the range
-//! allowed from this pose) rather than an incomplete reading. The check
-//! compares the two ends of each ray with the box (no allocation, no
-//! effect on the readings). The orientation-free guarantee is
-//! [`StreamingConfig::check_sensor_range`]: with `behind` and `ahead` at
-//! least the sensor's [`Sensor::max_range`] and the world advanced to the
-//! sensor's position, every reading is complete in every orientation (a
-//! 360° laser of range 10 m under the default window, for instance). The
-//! default camera (range 20 m, looking forward) needs only `ahead`.
+//! [`Geometry::coverage`] (`x` in [`Track::streamed_range`], unbounded in y
+//! and z) and every reading checks its whole ray fan, at full range from
+//! the current pose, against it: [`Sensor::sense`] and
+//! [`ObservationBuilder::build`] return [`WorldError::BeyondCoverage`]
+//! (naming the range field and the range allowed from this pose) instead of
+//! an incomplete reading. The check compares both ends of each ray with the
+//! box; it allocates nothing and does not change the readings.
+//!
+//! The orientation-free guarantee is [`StreamingConfig::check_sensor_range`]:
+//! with `behind` and `ahead` at least the sensor's [`Sensor::max_range`] and
+//! the world advanced to the sensor's position, every reading is complete
+//! in every orientation (e.g. a 360° laser of up to 10 m under the default
+//! 10 m / 40 m window). A sensor longer than `behind` (the default camera:
+//! 20 m) is fine looking forward but is refused when it turns to look more
+//! than `behind` back. [`ObservationBuilder::ignore_coverage`] reads
+//! without the check (obstacles beyond the window are then missed, as
+//! before the check existed); it is there to reproduce recorded runs.
 //!
 //! ## What parry3d does and what is analytic
 //!
