@@ -159,6 +159,10 @@ pub struct TrackPoint {
 /// [`Geometry::collides`] default to them, and [`Geometry::coverage`]
 /// defaults to all of space. Object safe: usable as `&dyn Geometry`, and
 /// every `&dyn Scene` coerces to it.
+///
+/// Implement it for your own shapes (discs in a plane, planes, any parry3d
+/// shape through its `project_point` and `cast_ray_and_get_normal`) to
+/// read them with the crate's sensors: see the crate-level example.
 pub trait Geometry {
     /// Signed distance (m) from the surface of the sphere of `radius` (m)
     /// centred at `centre` to the nearest obstacle, negative when

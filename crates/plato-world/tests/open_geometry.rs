@@ -1,6 +1,7 @@
 //! The geometric core is open: user-defined shapes (not the crate's
-//! obstacle types) implement [`Geometry`] in a few lines and are read by the
-//! laser, the camera and the observation builder.
+//! obstacle types: vertical planes, any parry3d shape) implement
+//! [`Geometry`] in a few lines and are read by the laser, the camera and the
+//! observation builder.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use plato_world::prelude::*;
@@ -216,4 +217,86 @@ fn worlds_and_user_shapes_share_the_core() {
     // Beam 15 of the default fan points at azimuth pi/58.
     let r = scan(&Planes(vec![3.0]), &p)[15];
     assert!((r - 2.0 / (std::f64::consts::PI / 58.0).cos()).abs() < 1e-12);
+}
+
+/// Any parry3d shape (here a box) at a pose, in `f32` as parry computes.
+struct Parry {
+    shape: Box<dyn parry3d::shape::Shape>,
+    pose: parry3d::math::Pose,
+}
+
+fn to_f32(v: &Vector3<f64>) -> parry3d::math::Vec3 {
+    parry3d::math::Vec3::new(v.x as f32, v.y as f32, v.z as f32)
+}
+
+fn to_f64(v: parry3d::math::Vec3) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+impl Geometry for Parry {
+    fn signed_distance(&self, centre: &Vector3<f64>, radius: f64) -> SignedDistance {
+        let p = to_f32(centre);
+        let proj = self.shape.project_point(&self.pose, p, false);
+        let away = if proj.is_inside {
+            proj.point - p
+        } else {
+            p - proj.point
+        };
+        let d = away.length() as f64;
+        SignedDistance {
+            distance: if proj.is_inside { -d } else { d } - radius,
+            gradient: to_f64(away.normalize_or_zero()),
+        }
+    }
+
+    fn cast_ray(
+        &self,
+        origin: &Vector3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<RayHit> {
+        let ray = parry3d::query::Ray::new(to_f32(origin), to_f32(direction));
+        self.shape
+            .cast_ray_and_get_normal(&self.pose, &ray, max_distance as f32, true)
+            .map(|h| RayHit {
+                distance: h.time_of_impact as f64,
+                normal: to_f64(h.normal),
+            })
+    }
+}
+
+#[test]
+fn parry3d_shapes_are_geometries() {
+    let block = Parry {
+        shape: Box::new(parry3d::shape::Cuboid::new(parry3d::math::Vec3::new(
+            0.5, 2.0, 1.0,
+        ))),
+        pose: parry3d::math::Pose::translation(4.0, 0.0, 1.0),
+    };
+    let p = Vector3::new(0.0, 0.0, 1.0);
+    let sd = block.signed_distance(&p, 0.25);
+    assert!((sd.distance - 3.25).abs() < 1e-6 && (sd.gradient + Vector3::x()).norm() < 1e-6);
+    assert!(block.collides(&Vector3::new(3.0, 0.0, 1.0), 0.6));
+    assert!(!block.collides(&Vector3::new(3.0, 0.0, 1.0), 0.4));
+    let laser = Laser::new(LaserConfig {
+        beams: 3,
+        field_of_view: 0.2,
+        ..Default::default()
+    })
+    .unwrap();
+    let mut ranges = [0.0; 3];
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    laser
+        .sense(
+            &block,
+            &p,
+            &UnitQuaternion::identity(),
+            &mut rng,
+            &mut ranges,
+        )
+        .unwrap();
+    // The face x = 3.5 at azimuths -0.1, 0, 0.1 rad.
+    for (r, a) in ranges.iter().zip([-0.1f64, 0.0, 0.1]) {
+        assert!((r - 3.5 / a.cos()).abs() < 1e-5, "{r} at {a}");
+    }
 }
