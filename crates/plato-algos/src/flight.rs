@@ -17,14 +17,35 @@ pub(crate) type Control = SVector<f64, 4>;
 /// A world that can be moved across threads.
 pub(crate) type SendScene = Box<dyn Scene + Send + Sync>;
 
-/// Builds the world of `config` with its seed replaced by `seed`.
-pub(crate) fn build_world(world: &WorldConfig, seed: u64) -> Result<SendScene, AlgoError> {
+/// Builds the world of `config` with its seed replaced by `seed` and its
+/// streamed window widened, if needed, to at least `sensor_range_m` behind
+/// and ahead of the vehicle: then every reading of a sensor of that range
+/// is complete in every direction the vehicle may face
+/// ([`StreamingConfig::check_sensor_range`](plato_world::StreamingConfig::check_sensor_range)),
+/// and a reading that still left the window would be an error, never a
+/// silent miss.
+pub(crate) fn build_world(
+    world: &WorldConfig,
+    seed: u64,
+    sensor_range_m: f64,
+) -> Result<SendScene, AlgoError> {
     let mut w = *world;
-    match &mut w {
-        WorldConfig::Forest(c) => c.seed = seed,
-        WorldConfig::Canyon(c) => c.seed = seed,
-        WorldConfig::Switching(c) => c.seed = seed,
-    }
+    let streaming = match &mut w {
+        WorldConfig::Forest(c) => {
+            c.seed = seed;
+            &mut c.streaming
+        }
+        WorldConfig::Canyon(c) => {
+            c.seed = seed;
+            &mut c.streaming
+        }
+        WorldConfig::Switching(c) => {
+            c.seed = seed;
+            &mut c.streaming
+        }
+    };
+    streaming.behind = streaming.behind.max(sensor_range_m);
+    streaming.ahead = streaming.ahead.max(sensor_range_m);
     w.build()
         .map_err(|e| AlgoError::rejected("TrainerConfig::world", e, "a valid WorldConfig"))
 }

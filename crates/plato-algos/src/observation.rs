@@ -59,7 +59,6 @@ impl QuadrotorObservation {
                 })?;
                 Kind::Sensor(
                     ObservationBuilder::new(sensor)
-                        .ignore_coverage()
                         .with_command(command_dim)
                         .with_noise(noise)
                         .map_err(|e| {

@@ -90,7 +90,11 @@ impl QuadrotorTask {
             command_dim(&config),
             config.noise.proprioceptive,
         )?;
-        let scene = build_world(&config.world, derive(seed, Stream::World, 0, 0))?;
+        let scene = build_world(
+            &config.world,
+            derive(seed, Stream::World, 0, 0),
+            sensor_range_m(&config),
+        )?;
         Self::assemble(config.clone(), config, seed, observation, scene)
     }
 
@@ -133,7 +137,7 @@ impl QuadrotorTask {
             )?
         };
         let (world_seed, noise_seed) = eval_seeds(&config, seed, iteration, flight);
-        let scene = build_world(&config.world, world_seed)?;
+        let scene = build_world(&config.world, world_seed, sensor_range_m(&config))?;
         let task = Self::assemble(config.clone(), config, seed, observation, scene)?;
         Ok((task, noise_seed))
     }
@@ -185,6 +189,17 @@ impl QuadrotorTask {
     /// commands are configured.
     pub fn command(&self) -> Option<[f64; 2]> {
         self.command.map(|c| [c.value.x, c.value.y])
+    }
+}
+
+/// The range of the configured sensor (m; 0 for the full-state
+/// observation, whose map reads the obstacle list, not rays).
+fn sensor_range_m(config: &TrainerConfig) -> f64 {
+    use plato_world::SensorConfig;
+    match &config.observation {
+        ObservationKind::Sensor(SensorConfig::Laser(c)) => c.range,
+        ObservationKind::Sensor(SensorConfig::Camera(c)) => c.range,
+        ObservationKind::FullState(_) => 0.0,
     }
 }
 
@@ -278,7 +293,7 @@ impl Task<13, 12, 4> for QuadrotorTask {
         }
         self.active = self.config.for_iteration(iteration).into_owned();
         let world = derive(self.seed, Stream::World, 1, 0);
-        self.scene = build_world(&self.active.world, world)?;
+        self.scene = build_world(&self.active.world, world, sensor_range_m(&self.active))?;
         Ok(true)
     }
 
@@ -286,7 +301,7 @@ impl Task<13, 12, 4> for QuadrotorTask {
     /// `GpsWorld`; every episode starts at its track's start.
     fn enter_condition(&mut self, condition: usize) -> Result<(), AlgoError> {
         let seed = derive(self.seed, Stream::GpsWorld, condition as u64, 0);
-        self.scene = build_world(&self.active.world, seed)?;
+        self.scene = build_world(&self.active.world, seed, sensor_range_m(&self.active))?;
         Ok(())
     }
 
