@@ -231,12 +231,20 @@ impl TrainingMethod for Plato {
     }
 }
 
+/// Name of an episodic method: `kind(lambda=…,conditions=…)`.
+fn episodic_name(kind: &str, lambda: f64, conditions: usize) -> String {
+    format!("{kind}(lambda={lambda},conditions={conditions})")
+}
+
+/// Checks an episodic method's `λ` and conditions (`Method::<variant>::…`).
+fn check_episodic(variant: &str, lambda: f64, conditions: usize) -> Result<(), AlgoError> {
+    check_lambda(&format!("Method::{variant}::lambda"), lambda)?;
+    check_usize(&format!("Method::{variant}::conditions"), conditions, 1, 64)
+}
+
 impl TrainingMethod for MpcGps {
     fn name(&self) -> String {
-        format!(
-            "mpc_gps(lambda={},conditions={})",
-            self.lambda, self.conditions
-        )
+        episodic_name("mpc_gps", self.lambda, self.conditions)
     }
     fn teacher(&self) -> Teacher {
         Teacher::TrajectoryKl
@@ -254,17 +262,13 @@ impl TrainingMethod for MpcGps {
         Some(self.conditions)
     }
     fn validate(&self) -> Result<(), AlgoError> {
-        check_lambda("Method::MpcGps::lambda", self.lambda)?;
-        check_usize("Method::MpcGps::conditions", self.conditions, 1, 64)
+        check_episodic("MpcGps", self.lambda, self.conditions)
     }
 }
 
 impl TrainingMethod for PlatoEpisodic {
     fn name(&self) -> String {
-        format!(
-            "plato_episodic(lambda={},conditions={})",
-            self.lambda, self.conditions
-        )
+        episodic_name("plato_episodic", self.lambda, self.conditions)
     }
     fn teacher(&self) -> Teacher {
         Teacher::FirstControlKl
@@ -279,7 +283,6 @@ impl TrainingMethod for PlatoEpisodic {
         Some(self.conditions)
     }
     fn validate(&self) -> Result<(), AlgoError> {
-        check_lambda("Method::PlatoEpisodic::lambda", self.lambda)?;
-        check_usize("Method::PlatoEpisodic::conditions", self.conditions, 1, 64)
+        check_episodic("PlatoEpisodic", self.lambda, self.conditions)
     }
 }

@@ -5,9 +5,9 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use plato_dynamics::quadrotor::{self, index};
 use plato_world::{
     AnySensor, Kinematics, ObservationBuilder, PROPRIOCEPTIVE_DIM, ProprioceptiveNoise, Scene,
+    gaussian,
 };
 use rand::RngCore;
-use rand_distr::{Distribution, StandardNormal};
 
 use crate::config::{LocalMapConfig, ObservationKind};
 use crate::error::AlgoError;
@@ -28,16 +28,6 @@ pub struct QuadrotorObservation {
 enum Kind {
     Sensor(ObservationBuilder<AnySensor>),
     FullState(LocalMapConfig),
-}
-
-#[inline]
-fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
-    if sigma > 0.0 {
-        let z: f64 = StandardNormal.sample(rng);
-        sigma * z
-    } else {
-        0.0
-    }
 }
 
 impl QuadrotorObservation {

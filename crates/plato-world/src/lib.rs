@@ -216,7 +216,9 @@ pub use pictures::{camera_frame_pgm, svg};
 pub use scene::{
     Geometry, ObstacleListing, RayHit, Scene, SignedDistance, StreamingConfig, Track, TrackPoint,
 };
-pub use sensors::{AnySensor, Camera, CameraConfig, Laser, LaserConfig, Sensor, SensorConfig};
+pub use sensors::{
+    AnySensor, Camera, CameraConfig, Laser, LaserConfig, Sensor, SensorConfig, gaussian,
+};
 pub use switching::{Switching, SwitchingConfig};
 
 use serde::{Deserialize, Serialize};

@@ -80,8 +80,10 @@ impl<S: Sensor + ?Sized> Sensor for Box<S> {
 /// Rays cast per [`Geometry::cast_rays`] call by the sensors (stack buffers).
 const RAY_CHUNK: usize = 128;
 
+/// A draw of `N(0, sigma²)` from `rng` (0 without drawing when `sigma ≤ 0`):
+/// the noise of every sensor and of the proprioceptive observation.
 #[inline]
-pub(crate) fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
+pub fn gaussian(rng: &mut dyn RngCore, sigma: f64) -> f64 {
     if sigma > 0.0 {
         let z: f64 = StandardNormal.sample(rng);
         sigma * z
