@@ -417,7 +417,7 @@ where
 
     /// Runs one iteration: the (rest of the) training flight or the
     /// episodes, the fit of the learner on the aggregated dataset, and the
-    /// evaluation of the new learner ([`Task::evaluate`]). Iterations past
+    /// evaluation of the new learner ([`evaluate_flights`]). Iterations past
     /// `iterations` keep the last `β`.
     ///
     /// # Errors

@@ -51,20 +51,20 @@ use crate::task_trainer::{LoopConfig, TaskTrainer};
 ///   action stream identically (DAgger's mixture draws use their own
 ///   stream).
 /// * Labels: `(o_t, μ, Σ⁻¹)` of the label controller. A step whose label
-///   MPC fell back to the nominal control ([`Recovery::Nominal`]) or whose
+///   MPC fell back to the nominal control ([`Recovery::Nominal`](plato_ilqg::Recovery::Nominal)) or whose
 ///   covariance is not positive definite is not labelled.
 /// * The learner is queried only when needed (DAgger variants every step,
 ///   PLATO when `λ > 0` and the learner has been fitted); querying does not
 ///   consume randomness. Before the first fit the learner is treated as
 ///   uninformative (no KL terms), so iteration 0 of every method collects
 ///   supervised data with `π*`.
-/// * `π_λ` ([`AdaptiveSolve`]): by default a second MPC with the learner as
+/// * `π_λ` ([`AdaptiveSolve`](crate::AdaptiveSolve)): by default a second MPC with the learner as
 ///   an action prior on the first control (its own warm start); with
 ///   `label_from_teacher_plan` (default), PLATO's `π*` is then solved by a
 ///   separate iLQG from that teacher's plan of the same step
 ///   (`label_iterations` iterations); if that solve fails, the expert MPC
 ///   (own warm start, recovery ladder) is used and the failure counted.
-///   With [`AdaptiveSolve::FirstKnot`], `π*` is solved by the expert MPC and
+///   With [`AdaptiveSolve::FirstKnot`](crate::AdaptiveSolve::FirstKnot), `π*` is solved by the expert MPC and
 ///   `π_λ` follows in closed form from its first-knot controller (one solve
 ///   per step; exact in iLQG's local quadratic model because the KL term
 ///   touches the first control only).
