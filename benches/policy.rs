@@ -2,7 +2,9 @@
 //! policy Jacobian, and one training epoch on 10,000 samples, for the
 //! laser network (40 → 40 → 40 → 4) and the camera network (110 → 40 → 40 → 4).
 //! Training epochs are measured with the default f32 passes and with all-f64
-//! arithmetic. All data are seeded.
+//! arithmetic. A wider laser network (40 → 256 → 256 → 4, `laser_256`) is
+//! measured for the training epoch only, where the minibatch matrix products
+//! dominate. All data are seeded.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -82,9 +84,50 @@ fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
     group.finish();
 }
 
+/// The wide laser network 40 → 256 → 256 → 4, warmed up by one epoch, and
+/// its 10,000-sample dataset.
+fn wide_model() -> (GaussianMlp<NU>, Dataset<NU>) {
+    let obs_dim = 40;
+    let data = dataset(obs_dim, 10_000, 7);
+    let mlp = MlpConfig {
+        hidden: vec![256, 256],
+        ..MlpConfig::default()
+    };
+    let mut model = GaussianMlp::<NU>::new(obs_dim, mlp).expect("valid net");
+    let warm = TrainConfig {
+        epochs: 1,
+        ..TrainConfig::default()
+    };
+    model.fit(&data, &warm).expect("fit");
+    (model, data)
+}
+
+/// One training epoch (10,000 samples, batch 64) of a wide laser network,
+/// 40 → 256 → 256 → 4, in both arithmetics.
+fn bench_wide_epoch(c: &mut Criterion) {
+    let (model, data) = wide_model();
+    let mut group = c.benchmark_group("laser_256");
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(10));
+    for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
+        let config = TrainConfig {
+            arithmetic,
+            ..TrainConfig::default()
+        };
+        let mut train_model = model.clone();
+        let mut trainer = Trainer::new(&mut train_model, &data, &config).expect("trainer");
+        group.bench_function(format!("epoch_10k_batch64_{label}"), |b| {
+            b.iter(|| black_box(trainer.epoch(&mut train_model, &data).expect("epoch")))
+        });
+    }
+    group.finish();
+}
+
 fn benches(c: &mut Criterion) {
     bench_net(c, "laser_40", 40);
     bench_net(c, "camera_110", 110);
+    bench_wide_epoch(c);
 }
 
 /// Best-of-N wall times (the minimum over repeated runs), printed when the
@@ -136,6 +179,22 @@ fn best_of_report() {
                 epoch * 1e3
             );
         }
+    }
+    let (model, data) = wide_model();
+    for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
+        let config = TrainConfig {
+            arithmetic,
+            ..TrainConfig::default()
+        };
+        let mut m = model.clone();
+        let mut trainer = Trainer::new(&mut m, &data, &config).expect("trainer");
+        let epoch = best(20, 1, || {
+            black_box(trainer.epoch(&mut m, &data).expect("epoch"));
+        });
+        println!(
+            "best-of laser_256/epoch_10k_batch64_{label}: {:.3} ms",
+            epoch * 1e3
+        );
     }
 }
 
