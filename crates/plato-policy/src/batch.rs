@@ -2,26 +2,25 @@
 //! arithmetic type (`f64` for the exact loss and gradient and for
 //! `Arithmetic::F64` training, `f32` for the default fast training).
 //!
-//! Layout: every batch matrix is column-major with one column per sample.
-//! Products with every dimension above [`SMALL_DIM`] go through nalgebra's
-//! `gemm` on strided views of the buffers, which dispatches to
-//! `matrixmultiply`'s runtime-detected SIMD kernels (AVX2/AVX-512). When
-//! `NU ≤ SMALL_DIM` the output layer is padded with zero rows to 8 so that
-//! its products take that path too; other small products (tiny test
-//! networks) use plain loops. (nalgebra's own fallback for small dynamic
-//! products is avoided: with a row-strided operand it trips a debug
-//! precondition in nalgebra 0.35.)
+//! Layout: every batch matrix is column-major with one column per sample,
+//! and the parameters are in the model's layout (per layer the column-major
+//! `out × fan_in` weight matrix, then the bias). The three matrix products
+//! of each layer (`Z = W X` forward, `∂W = G Xᵀ` and `H = Wᵀ G` backward) go
+//! through `faer::linalg::matmul::matmul` with `Par::Seq` (callers
+//! parallelise over seeds, not inside a product), writing into the
+//! preallocated buffers of a [`BatchWork`] with `Accum::Replace`. faer packs
+//! its operands into a per-thread buffer that it allocates on the first
+//! large product of each thread, so in steady state a pass does not
+//! allocate.
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, Sub};
 
-use nalgebra::{Dyn, MatrixView, MatrixViewMut};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
 
 use crate::config::Activation;
 use crate::{Dataset, GaussianMlp};
-
-/// Products with a dimension at most this use plain loops.
-pub(crate) const SMALL_DIM: usize = 5;
 
 /// Arithmetic type of the batched passes.
 pub(crate) trait Real:
@@ -35,35 +34,23 @@ pub(crate) trait Real:
     + Mul<Output = Self>
     + Div<Output = Self>
     + AddAssign
+    + faer::traits::ComplexField
     + 'static
 {
     const ZERO: Self;
+    const ONE: Self;
     fn of(v: f64) -> Self;
     fn to_f64(self) -> f64;
     fn tanh(self) -> Self;
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
-    /// `C ← A·B (+ C if accumulate)`; all of m, n, k above `SMALL_DIM`.
-    #[allow(clippy::too_many_arguments)]
-    fn gemm_big(
-        m: usize,
-        n: usize,
-        k: usize,
-        a: &[Self],
-        a_rs: usize,
-        a_cs: usize,
-        b: &[Self],
-        b_rs: usize,
-        b_cs: usize,
-        accumulate: bool,
-        c: &mut [Self],
-    );
 }
 
 macro_rules! impl_real {
     ($t:ty) => {
         impl Real for $t {
             const ZERO: Self = 0.0;
+            const ONE: Self = 1.0;
             #[inline(always)]
             fn of(v: f64) -> Self {
                 v as $t
@@ -84,58 +71,25 @@ macro_rules! impl_real {
             fn abs(self) -> Self {
                 <$t>::abs(self)
             }
-
-            #[inline]
-            fn gemm_big(
-                m: usize,
-                n: usize,
-                k: usize,
-                a: &[Self],
-                a_rs: usize,
-                a_cs: usize,
-                b: &[Self],
-                b_rs: usize,
-                b_cs: usize,
-                accumulate: bool,
-                c: &mut [Self],
-            ) {
-                let av = MatrixView::<$t, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides(
-                    &a[..span(m, k, a_rs, a_cs)],
-                    m,
-                    k,
-                    a_rs,
-                    a_cs,
-                );
-                let bv = MatrixView::<$t, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides(
-                    &b[..span(k, n, b_rs, b_cs)],
-                    k,
-                    n,
-                    b_rs,
-                    b_cs,
-                );
-                let mut cv = MatrixViewMut::<$t, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_mut(
-                    &mut c[..m * n],
-                    m,
-                    n,
-                    1,
-                    m,
-                );
-                cv.gemm(1.0, &av, &bv, if accumulate { 1.0 } else { 0.0 });
-            }
         }
     };
 }
 impl_real!(f32);
 impl_real!(f64);
 
-/// Minimal slice length of a strided rows×cols operand.
+/// The column-major `rows × cols` matrix stored in `data[..rows * cols]`.
 #[inline]
-fn span(rows: usize, cols: usize, rs: usize, cs: usize) -> usize {
-    if rows == 0 || cols == 0 {
-        0
-    } else {
-        (rows - 1) * rs + (cols - 1) * cs + 1
-    }
+fn view<T>(data: &[T], rows: usize, cols: usize) -> MatRef<'_, T> {
+    MatRef::from_column_major_slice(&data[..rows * cols], rows, cols)
+}
+
+/// `C ← A B` into the column-major `C` stored in `c[..a.nrows() * b.ncols()]`,
+/// sequential.
+#[inline]
+fn product<T: Real>(c: &mut [T], a: MatRef<'_, T>, b: MatRef<'_, T>) {
+    let (m, n) = (a.nrows(), b.ncols());
+    let dst = MatMut::from_column_major_slice_mut(&mut c[..m * n], m, n);
+    matmul(dst, Accum::Replace, a, b, T::ONE, Par::Seq);
 }
 
 #[inline(always)]
@@ -148,7 +102,7 @@ fn act_apply<T: Real>(act: Activation, z: T) -> T {
                 T::ZERO
             }
         }
-        Activation::Tanh => z.tanh(),
+        Activation::Tanh => Real::tanh(z),
     }
 }
 
@@ -158,196 +112,118 @@ fn act_derivative<T: Real>(act: Activation, a: T) -> T {
     match act {
         Activation::Relu => {
             if a > T::ZERO {
-                T::of(1.0)
+                T::ONE
             } else {
                 T::ZERO
             }
         }
-        Activation::Tanh => T::of(1.0) - a * a,
+        Activation::Tanh => T::ONE - a * a,
     }
 }
 
-/// `C ← A·B (+ C)`, `C` m×n column-major contiguous, any sizes.
-#[allow(clippy::too_many_arguments)]
-fn gemm<T: Real>(
-    m: usize,
-    n: usize,
-    k: usize,
-    a: &[T],
-    a_rs: usize,
-    a_cs: usize,
-    b: &[T],
-    b_rs: usize,
-    b_cs: usize,
-    accumulate: bool,
-    c: &mut [T],
-) {
-    let c = &mut c[..m * n];
-    if m > SMALL_DIM && n > SMALL_DIM && k > SMALL_DIM {
-        T::gemm_big(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, accumulate, c);
-        return;
+/// One layer's place in the parameter vector: the weight block
+/// `offset..offset + fan_in * out` (column-major `out × fan_in`), then the
+/// bias `out` entries long.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct LayerSpan {
+    pub offset: usize,
+    pub fan_in: usize,
+    pub out: usize,
+}
+
+impl LayerSpan {
+    /// Range of the weights in the parameter vector.
+    pub fn weights(&self) -> std::ops::Range<usize> {
+        self.offset..self.offset + self.fan_in * self.out
     }
-    if !accumulate {
-        c.iter_mut().for_each(|v| *v = T::ZERO);
-    }
-    for (j, cj) in c.chunks_exact_mut(m).enumerate() {
-        for p in 0..k {
-            let bpj = b[p * b_rs + j * b_cs];
-            if bpj != T::ZERO {
-                for (i, ci) in cj.iter_mut().enumerate() {
-                    *ci += a[i * a_rs + p * a_cs] * bpj;
-                }
-            }
-        }
+
+    /// Range of the biases in the parameter vector.
+    pub fn biases(&self) -> std::ops::Range<usize> {
+        let end = self.offset + self.fan_in * self.out;
+        end..end + self.out
     }
 }
 
-/// Preallocated buffers for batched passes of one network shape.
-///
-/// The output layer is padded to `rows = 8` rows when `NU ≤ SMALL_DIM`
-/// (zero weights, zero gradient rows), so that its three products also take
-/// the SIMD `gemm` path; the padding never reaches the model's parameters.
+/// The workspace of batched passes for one network shape and at most `cap`
+/// samples per pass: the parameters in `T`, the gradient of the last pass,
+/// every layer's activations and two gradient buffers, all allocated once
+/// here and reused by every pass.
 #[derive(Debug, Clone)]
 pub(crate) struct BatchWork<T> {
     pub cap: usize,
     sizes: Vec<usize>,
-    /// Rows of each layer's (padded) weight matrix.
-    rows: Vec<usize>,
-    /// Model-layout offsets of each layer.
-    offsets: Vec<usize>,
-    /// Padded-layout offsets of each layer (weights, then `rows` biases).
-    poffsets: Vec<usize>,
-    /// The parameters converted to `T`, padded layout.
+    layers: Vec<LayerSpan>,
+    /// The parameters converted to `T` (model layout).
     weights: Vec<T>,
-    /// Gradient of one pass, padded layout.
-    pgrad: Vec<T>,
-    /// `acts[l]`: `rows[l-1] × cap` (`sizes[0] × cap` for the whitened input).
+    /// Gradient of the last pass (model layout).
+    grad: Vec<T>,
+    /// `acts[l]`: `sizes[l] × cap` (`acts[0]` the whitened input).
     acts: Vec<Vec<T>>,
     g0: Vec<T>,
     g1: Vec<T>,
-    /// Per layer `(offset, padded offset, fan_in, out, rows)`.
-    layout: Vec<(usize, usize, usize, usize, usize)>,
 }
 
 impl<T: Real> BatchWork<T> {
     pub fn new(sizes: &[usize], cap: usize) -> Self {
         let cap = cap.max(1);
-        let n_layers = sizes.len() - 1;
-        let nu = sizes[n_layers];
-        let mut rows: Vec<usize> = sizes[1..].to_vec();
-        if nu <= SMALL_DIM {
-            rows[n_layers - 1] = 8;
-        }
-        let (offsets, _) = crate::mlp::layer_layout(sizes);
-        let mut poffsets = Vec::with_capacity(n_layers);
-        let mut np = 0;
-        for l in 0..n_layers {
-            poffsets.push(np);
-            np += rows[l] * sizes[l] + rows[l];
-        }
-        let max_w = sizes.iter().chain(&rows).copied().max().unwrap_or(1);
-        let layout = (0..n_layers)
-            .map(|l| (offsets[l], poffsets[l], sizes[l], sizes[l + 1], rows[l]))
+        let (offsets, n_params) = crate::mlp::layer_layout(sizes);
+        let layers = offsets
+            .iter()
+            .zip(sizes.windows(2))
+            .map(|(&offset, w)| LayerSpan {
+                offset,
+                fan_in: w[0],
+                out: w[1],
+            })
             .collect();
-        let mut acts = vec![vec![T::ZERO; sizes[0] * cap]];
-        acts.extend(rows.iter().map(|&r| vec![T::ZERO; r * cap]));
+        let max_w = sizes.iter().copied().max().unwrap_or(1);
         Self {
             cap,
             sizes: sizes.to_vec(),
-            rows,
-            offsets,
-            poffsets,
-            weights: vec![T::ZERO; np],
-            pgrad: vec![T::ZERO; np],
-            acts,
+            layers,
+            weights: vec![T::ZERO; n_params],
+            grad: vec![T::ZERO; n_params],
+            acts: sizes.iter().map(|&s| vec![T::ZERO; s * cap]).collect(),
             g0: vec![T::ZERO; max_w * cap],
             g1: vec![T::ZERO; max_w * cap],
-            layout,
         }
     }
 
-    /// Adds the padded gradient of the last pass into `grad` (model layout).
+    /// Adds the gradient of the last pass into `grad` (model layout).
     pub fn add_gradient_to(&self, grad: &mut [T]) {
-        for l in 0..self.sizes.len() - 1 {
-            let (fan_in, out, r) = (self.sizes[l], self.sizes[l + 1], self.rows[l]);
-            let (off, poff) = (self.offsets[l], self.poffsets[l]);
-            let dst = &mut grad[off..off + fan_in * out + out];
-            let src = &self.pgrad[poff..poff + fan_in * r + r];
-            let (dw, db) = dst.split_at_mut(out * fan_in);
-            let (sw, sb) = src.split_at(r * fan_in);
-            for (dcol, scol) in dw.chunks_exact_mut(out).zip(sw.chunks_exact(r)) {
-                for (d, s) in dcol.iter_mut().zip(scol) {
-                    *d += *s;
-                }
-            }
-            for (d, s) in db.iter_mut().zip(sb) {
-                *d += *s;
-            }
+        for (d, s) in grad.iter_mut().zip(&self.grad) {
+            *d += *s;
         }
     }
 
-    /// The padded gradient of the last pass, the padded `T` weights, and
-    /// per layer `(model offset, padded offset, fan_in, out, padded rows)`.
-    #[allow(clippy::type_complexity)]
-    pub fn gradient_weights_layout(
-        &mut self,
-    ) -> (&[T], &mut [T], &[(usize, usize, usize, usize, usize)]) {
-        (&self.pgrad, &mut self.weights, &self.layout)
+    /// The gradient of the last pass, the `T` weights, and each layer's span.
+    pub fn gradient_weights_layers(&mut self) -> (&[T], &mut [T], &[LayerSpan]) {
+        (&self.grad, &mut self.weights, &self.layers)
     }
 
-    /// Length of the padded parameter layout.
-    pub fn padded_len(&self) -> usize {
+    /// Number of parameters.
+    pub fn parameter_len(&self) -> usize {
         self.weights.len()
     }
 
-    /// Writes the padded `T` weights back into `params` (model layout).
+    /// Writes the `T` weights back into `params`.
     pub fn store_weights(&self, params: &mut [f64]) {
-        for &(off, poff, fan_in, out, rows) in &self.layout {
-            let dst = &mut params[off..off + fan_in * out + out];
-            let src = &self.weights[poff..poff + fan_in * rows + rows];
-            let (dw, db) = dst.split_at_mut(out * fan_in);
-            let (sw, sb) = src.split_at(rows * fan_in);
-            for (dcol, scol) in dw.chunks_exact_mut(out).zip(sw.chunks_exact(rows)) {
-                for (d, s) in dcol.iter_mut().zip(scol) {
-                    *d = s.to_f64();
-                }
-            }
-            for (d, s) in db.iter_mut().zip(sb) {
-                *d = s.to_f64();
-            }
+        for (d, s) in params.iter_mut().zip(&self.weights) {
+            *d = s.to_f64();
         }
     }
 
-    /// Copies (and converts) the model parameters into the padded buffers.
+    /// Copies (and converts) the model parameters into the `T` weights.
     pub fn load_weights(&mut self, params: &[f64]) {
-        for l in 0..self.sizes.len() - 1 {
-            let (fan_in, out, rows) = (self.sizes[l], self.sizes[l + 1], self.rows[l]);
-            let (off, poff) = (self.offsets[l], self.poffsets[l]);
-            let src = &params[off..off + fan_in * out + out];
-            let dst = &mut self.weights[poff..poff + rows * fan_in + rows];
-            if rows == out {
-                for (d, s) in dst.iter_mut().zip(src) {
-                    *d = T::of(*s);
-                }
-            } else {
-                let (dw, db) = dst.split_at_mut(rows * fan_in);
-                let (sw, sb) = src.split_at(out * fan_in);
-                for (dcol, scol) in dw.chunks_exact_mut(rows).zip(sw.chunks_exact(out)) {
-                    for (d, s) in dcol.iter_mut().zip(scol) {
-                        *d = T::of(*s);
-                    }
-                }
-                for (d, s) in db.iter_mut().zip(sb) {
-                    *d = T::of(*s);
-                }
-            }
+        for (d, s) in self.weights.iter_mut().zip(params) {
+            *d = T::of(*s);
         }
     }
 
     /// Forward (and with `grad_scale`, backward) pass over samples `idx` (at
     /// most `cap`) with the loaded weights. Returns the *sum* of the
     /// per-sample losses; with `Some(scale)` leaves `scale · ∂(sum)/∂θ` in the
-    /// padded gradient buffer (see [`add_gradient_to`](Self::add_gradient_to)).
+    /// gradient buffer (see [`add_gradient_to`](Self::add_gradient_to)).
     pub fn pass<const NU: usize>(
         &mut self,
         model: &GaussianMlp<NU>,
@@ -359,16 +235,14 @@ impl<T: Real> BatchWork<T> {
         debug_assert!(bsz <= self.cap);
         debug_assert_eq!(self.sizes, model.sizes);
         let d = self.sizes[0];
-        let n_layers = self.sizes.len() - 1;
+        let n_layers = self.layers.len();
         let act = model.config.activation;
         let norm = &model.norm;
         let obs = data.observations_flat();
         let Self {
-            sizes,
-            rows,
-            poffsets,
+            layers,
             weights,
-            pgrad,
+            grad,
             acts,
             g0,
             g1,
@@ -389,23 +263,22 @@ impl<T: Real> BatchWork<T> {
         }
 
         // Forward: Z = W X, then bias (and activation on hidden layers).
-        for l in 0..n_layers {
-            let (fan_in, r) = (sizes[l], rows[l]);
-            let poff = poffsets[l];
-            let w = &weights[poff..poff + fan_in * r];
-            let b = &weights[poff + fan_in * r..poff + fan_in * r + r];
+        for (l, span) in layers.iter().enumerate() {
+            let (fan_in, out) = (span.fan_in, span.out);
+            let w = view(&weights[span.weights()], out, fan_in);
+            let b = &weights[span.biases()];
             let (lo, hi) = acts.split_at_mut(l + 1);
-            let x = &lo[l][..fan_in * bsz];
-            let z = &mut hi[0][..r * bsz];
-            gemm(r, bsz, fan_in, w, 1, r, x, 1, fan_in, false, z);
+            let x = view(&lo[l], fan_in, bsz);
+            let z = &mut hi[0][..out * bsz];
+            product(z, w, x);
             if l + 1 < n_layers {
-                for col in z.chunks_exact_mut(r) {
+                for col in z.chunks_exact_mut(out) {
                     for (v, bi) in col.iter_mut().zip(b) {
                         *v = act_apply(act, *v + *bi);
                     }
                 }
             } else {
-                for col in z.chunks_exact_mut(r) {
+                for col in z.chunks_exact_mut(out) {
                     for (v, bi) in col.iter_mut().zip(b) {
                         *v += *bi;
                     }
@@ -419,19 +292,18 @@ impl<T: Real> BatchWork<T> {
         let m = &norm.output_mean;
         let means = data.means_flat();
         let precs = data.precisions_flat();
-        let gscale = grad_scale;
-        let r_out = rows[n_layers - 1];
         // ∂ℓ/∂ŷ_k = 2 s_k (P S (ŷ − ŷ*))_k / c, times the caller's scale.
         let inv_c = 1.0 / c;
-        let gfac: [f64; NU] = std::array::from_fn(|k| 2.0 * gscale.unwrap_or(0.0) * s[k] * inv_c);
+        let gfac: [f64; NU] =
+            std::array::from_fn(|k| 2.0 * grad_scale.unwrap_or(0.0) * s[k] * inv_c);
         let mut total = 0.0;
         {
-            let y = &acts[n_layers][..r_out * bsz];
-            let gout = &mut g0[..r_out * bsz];
+            let y = &acts[n_layers][..NU * bsz];
+            let gout = &mut g0[..NU * bsz];
             for ((&i, yj), gj) in idx
                 .iter()
-                .zip(y.chunks_exact(r_out))
-                .zip(gout.chunks_exact_mut(r_out))
+                .zip(y.chunks_exact(NU))
+                .zip(gout.chunks_exact_mut(NU))
             {
                 let mu = &means[i * NU..(i + 1) * NU];
                 let p = &precs[i * NU * NU..(i + 1) * NU * NU];
@@ -448,18 +320,15 @@ impl<T: Real> BatchWork<T> {
                         q += pj * r;
                     }
                     li += rs[k] * q;
-                    if gscale.is_some() {
+                    if grad_scale.is_some() {
                         gj[k] = T::of(gfac[k] * q);
                     }
-                }
-                if gscale.is_some() {
-                    gj[NU..].iter_mut().for_each(|v| *v = T::ZERO);
                 }
                 total += li * inv_c;
             }
         }
 
-        if gscale.is_none() {
+        if grad_scale.is_none() {
             return total;
         }
 
@@ -468,32 +337,34 @@ impl<T: Real> BatchWork<T> {
         // accumulated while its G is formed.
         let mut g = g0;
         let mut h = g1;
-        for l in (0..n_layers).rev() {
-            let (fan_in, r) = (sizes[l], rows[l]);
-            let poff = poffsets[l];
-            let nw = fan_in * r;
+        for (l, span) in layers.iter().enumerate().rev() {
+            let (fan_in, out) = (span.fan_in, span.out);
             let x = &acts[l][..fan_in * bsz];
-            let gl = &g[..r * bsz];
-            {
-                let (gw, gb) = pgrad[poff..poff + nw + r].split_at_mut(nw);
-                // dW = G Xᵀ.
-                gemm(r, fan_in, bsz, gl, 1, r, x, fan_in, 1, false, gw);
-                if l + 1 == n_layers {
-                    gb.iter_mut().for_each(|v| *v = T::ZERO);
-                    for col in gl.chunks_exact(r) {
-                        for (acc, v) in gb.iter_mut().zip(col) {
-                            *acc += *v;
-                        }
+            let gl = &g[..out * bsz];
+            // ∂W = G Xᵀ.
+            product(
+                &mut grad[span.weights()],
+                view(gl, out, bsz),
+                view(x, fan_in, bsz).transpose(),
+            );
+            if l + 1 == n_layers {
+                let gb = &mut grad[span.biases()];
+                gb.iter_mut().for_each(|v| *v = T::ZERO);
+                for col in gl.chunks_exact(out) {
+                    for (acc, v) in gb.iter_mut().zip(col) {
+                        *acc += *v;
                     }
                 }
             }
             if l > 0 {
-                let w = &weights[poff..poff + nw];
                 let hl = &mut h[..fan_in * bsz];
                 // H = Wᵀ G, then ⊙ σ'(x): the G of layer l − 1.
-                gemm(fan_in, bsz, r, w, r, 1, gl, 1, r, false, hl);
-                let pb = poffsets[l - 1] + sizes[l - 1] * rows[l - 1];
-                let gb = &mut pgrad[pb..pb + fan_in];
+                product(
+                    hl,
+                    view(&weights[span.weights()], out, fan_in).transpose(),
+                    view(gl, out, bsz),
+                );
+                let gb = &mut grad[layers[l - 1].biases()];
                 gb.iter_mut().for_each(|v| *v = T::ZERO);
                 for (hj, xj) in hl.chunks_exact_mut(fan_in).zip(x.chunks_exact(fan_in)) {
                     for ((hv, &xv), acc) in hj.iter_mut().zip(xj).zip(gb.iter_mut()) {

@@ -158,7 +158,7 @@ impl<const NU: usize> Trainer<NU> {
     }
 }
 
-/// Adam's first and second moments, in the pass arithmetic (padded layout).
+/// Adam's first and second moments, in the pass arithmetic (model layout).
 #[derive(Debug, Clone)]
 struct Moments<T> {
     m: Vec<T>,
@@ -186,12 +186,12 @@ impl Work {
         match arithmetic {
             Arithmetic::F64 => {
                 let w = BatchWork::new(sizes, cap);
-                let n = w.padded_len();
+                let n = w.parameter_len();
                 Work::F64(w, Moments::new(n))
             }
             Arithmetic::F32 => {
                 let w = BatchWork::new(sizes, cap);
-                let n = w.padded_len();
+                let n = w.parameter_len();
                 Work::F32(w, Moments::new(n))
             }
         }
@@ -290,7 +290,7 @@ fn epoch_steps<const NU: usize, T: Real>(
         let idx = &perm[start..end];
         let scale = 1.0 / idx.len() as f64;
         let batch_loss = work.pass(model, data, idx, Some(scale));
-        let (pg, pw, lay) = work.gradient_weights_layout();
+        let (pg, pw, layers) = work.gradient_weights_layers();
         if !(batch_loss.is_finite() && all_finite(pg)) {
             return Err(PolicyError::Diverged { epoch });
         }
@@ -299,8 +299,7 @@ fn epoch_steps<const NU: usize, T: Real>(
         // Adam with the bias corrections folded into the step size and
         // epsilon (Kingma & Ba, end of section 2):
         // θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ)),
-        // on the padded `T` weights (the padding rows have zero gradient and
-        // stay zero).
+        // on the `T` weights; weight decay on the weights, not the biases.
         let bc1 = 1.0 - cfg.beta1.powi(*step);
         let bc2 = (1.0 - cfg.beta2.powi(*step)).sqrt();
         let hyper = (
@@ -311,25 +310,17 @@ fn epoch_steps<const NU: usize, T: Real>(
         );
         let wd = T::of(cfg.weight_decay);
         let (m, v) = (&mut moments.m, &mut moments.v);
-        for &(_, poff, fan_in, _, rows) in lay {
-            let nw = fan_in * rows;
-            let (wr, br) = (poff..poff + nw, poff + nw..poff + nw + rows);
-            adam_update(
-                &mut pw[wr.clone()],
-                &pg[wr.clone()],
-                &mut m[wr.clone()],
-                &mut v[wr],
-                wd,
-                hyper,
-            );
-            adam_update(
-                &mut pw[br.clone()],
-                &pg[br.clone()],
-                &mut m[br.clone()],
-                &mut v[br],
-                T::ZERO,
-                hyper,
-            );
+        for span in layers {
+            for (range, decay) in [(span.weights(), wd), (span.biases(), T::ZERO)] {
+                adam_update(
+                    &mut pw[range.clone()],
+                    &pg[range.clone()],
+                    &mut m[range.clone()],
+                    &mut v[range],
+                    decay,
+                    hyper,
+                );
+            }
         }
         start = end;
     }
