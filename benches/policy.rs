@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group};
 use nalgebra::{DMatrix, SMatrix, SVector};
-use plato_policy::{Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig, Trainer};
+use plato_policy::{AdamFitter, Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -63,9 +63,9 @@ fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
             ..TrainConfig::default()
         };
         let mut train_model = model.clone();
-        let mut trainer = Trainer::new(&mut train_model, &data, &config).expect("trainer");
+        let mut fitter = AdamFitter::new(&mut train_model, &data, &config).expect("fitter");
         group.bench_function(format!("epoch_10k_batch64_{label}"), |b| {
-            b.iter(|| black_box(trainer.epoch(&mut train_model, &data).expect("epoch")))
+            b.iter(|| black_box(fitter.epoch(&mut train_model, &data).expect("epoch")))
         });
     }
     let one = TrainConfig {
@@ -116,9 +116,9 @@ fn bench_wide_epoch(c: &mut Criterion) {
             ..TrainConfig::default()
         };
         let mut train_model = model.clone();
-        let mut trainer = Trainer::new(&mut train_model, &data, &config).expect("trainer");
+        let mut fitter = AdamFitter::new(&mut train_model, &data, &config).expect("fitter");
         group.bench_function(format!("epoch_10k_batch64_{label}"), |b| {
-            b.iter(|| black_box(trainer.epoch(&mut train_model, &data).expect("epoch")))
+            b.iter(|| black_box(fitter.epoch(&mut train_model, &data).expect("epoch")))
         });
     }
     group.finish();
@@ -170,9 +170,9 @@ fn best_of_report() {
                 ..TrainConfig::default()
             };
             let mut m = model.clone();
-            let mut trainer = Trainer::new(&mut m, &data, &config).expect("trainer");
+            let mut fitter = AdamFitter::new(&mut m, &data, &config).expect("fitter");
             let epoch = best(150, 1, || {
-                black_box(trainer.epoch(&mut m, &data).expect("epoch"));
+                black_box(fitter.epoch(&mut m, &data).expect("epoch"));
             });
             println!(
                 "best-of {name}/epoch_10k_batch64_{label}: {:.3} ms",
@@ -187,9 +187,9 @@ fn best_of_report() {
             ..TrainConfig::default()
         };
         let mut m = model.clone();
-        let mut trainer = Trainer::new(&mut m, &data, &config).expect("trainer");
+        let mut fitter = AdamFitter::new(&mut m, &data, &config).expect("fitter");
         let epoch = best(20, 1, || {
-            black_box(trainer.epoch(&mut m, &data).expect("epoch"));
+            black_box(fitter.epoch(&mut m, &data).expect("epoch"));
         });
         println!(
             "best-of laser_256/epoch_10k_batch64_{label}: {:.3} ms",

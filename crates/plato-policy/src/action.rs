@@ -24,18 +24,18 @@ impl<const NU: usize> GaussianAction<NU> {
     /// [`PolicyError::NotPositiveDefinite`] if the covariance is not
     /// (numerically) positive definite.
     pub fn precision(&self) -> Result<SMatrix<f64, NU, NU>, PolicyError> {
-        let not_pd = PolicyError::NotPositiveDefinite {
+        let not_pd = || PolicyError::NotPositiveDefinite {
             what: "GaussianAction::covariance",
         };
         if self.covariance.iter().any(|v| !v.is_finite()) {
-            return Err(not_pd);
+            return Err(not_pd());
         }
-        let chol = self.covariance.cholesky().ok_or(not_pd.clone())?;
+        let chol = self.covariance.cholesky().ok_or_else(not_pd)?;
         let p = chol.inverse();
         if p.iter().all(|v| v.is_finite()) {
             Ok(p)
         } else {
-            Err(not_pd)
+            Err(not_pd())
         }
     }
 }

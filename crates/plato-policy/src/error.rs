@@ -1,6 +1,13 @@
 //! The crate's error type.
 
+use std::path::PathBuf;
+
 use thiserror::Error;
+
+/// The error underneath a [`PolicyError::Format`]: a JSON syntax or field
+/// type error (`serde_json::Error`), or the [`PolicyError`] that a value
+/// read from the file failed validation with.
+pub type FormatSource = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// Everything that can go wrong in `plato-policy`.
 ///
@@ -8,7 +15,17 @@ use thiserror::Error;
 /// one, the allowed range, so that a configuration mistake can be fixed from
 /// the message alone. No public function of this crate panics on bad input;
 /// it returns one of these instead.
-#[derive(Debug, Clone, PartialEq, Error)]
+///
+/// Errors from other layers (the operating system's [`std::io::Error`],
+/// `serde_json`'s parse errors, a nested validation error) are kept as the
+/// [`source`](std::error::Error::source) of the variant that wraps them.
+/// Their message is also repeated at the end of this error's own message,
+/// because callers in this workspace print errors with `Display` only.
+///
+/// New variants may be added in minor versions, so matches need a wildcard
+/// arm.
+#[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum PolicyError {
     /// A configuration value is outside its allowed range.
     #[error("invalid {field} = {value}: expected {expected}")]
@@ -66,16 +83,23 @@ pub enum PolicyError {
         epoch: usize,
     },
     /// Reading or writing a model file failed.
-    #[error("i/o error on {path}: {message}")]
+    #[error("i/o error on {}: {source}", .path.display())]
     Io {
         /// The file.
-        path: String,
-        /// The operating system's message.
-        message: String,
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
     },
     /// A model file or JSON string is not a valid serialised model.
-    #[error("corrupt model data: {0}")]
-    Format(String),
+    #[error("corrupt model data: {message}{}", source_suffix(.source.as_deref()))]
+    Format {
+        /// What is wrong, naming the field (e.g. ``field `version` ``).
+        message: String,
+        /// The underlying JSON or validation error, if there is one.
+        #[source]
+        source: Option<FormatSource>,
+    },
     /// A model file was written by an unsupported format version.
     #[error("unsupported model format version {found} (this build reads version {supported})")]
     UnsupportedVersion {
@@ -84,4 +108,9 @@ pub enum PolicyError {
         /// The version this build reads and writes.
         supported: u64,
     },
+}
+
+/// `": <message of source>"`, or nothing without a source.
+fn source_suffix(source: Option<&(dyn std::error::Error + Send + Sync + 'static)>) -> String {
+    source.map(|e| format!(": {e}")).unwrap_or_default()
 }

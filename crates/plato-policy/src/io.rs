@@ -36,7 +36,21 @@ struct ModelFile {
 }
 
 fn corrupt(msg: impl Into<String>) -> PolicyError {
-    PolicyError::Format(msg.into())
+    PolicyError::Format {
+        message: msg.into(),
+        source: None,
+    }
+}
+
+/// A [`PolicyError::Format`] caused by `source`.
+fn corrupt_because(
+    msg: impl Into<String>,
+    source: impl std::error::Error + Send + Sync + 'static,
+) -> PolicyError {
+    PolicyError::Format {
+        message: msg.into(),
+        source: Some(Box::new(source)),
+    }
 }
 
 fn all_finite(what: &str, v: &[f64]) -> Result<(), PolicyError> {
@@ -64,7 +78,7 @@ fn take<T: DeserializeOwned>(map: &mut Map<String, Value>, name: &str) -> Result
     let value = map
         .remove(name)
         .ok_or_else(|| corrupt(format!("missing field `{name}`")))?;
-    serde_json::from_value(value).map_err(|e| corrupt(format!("field `{name}`: {e}")))
+    serde_json::from_value(value).map_err(|e| corrupt_because(format!("field `{name}`"), e))
 }
 
 impl ModelFile {
@@ -135,7 +149,7 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// not `NU`.
     pub fn from_json(json: &str) -> Result<Self, PolicyError> {
         let value: Value =
-            serde_json::from_str(json).map_err(|e| corrupt(format!("not JSON: {e}")))?;
+            serde_json::from_str(json).map_err(|e| corrupt_because("not JSON", e))?;
         let Value::Object(mut map) = value else {
             return Err(corrupt("not a model file: expected a JSON object"));
         };
@@ -168,7 +182,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         }
         f.config
             .validate()
-            .map_err(|e| corrupt(format!("field `config`: {e}")))?;
+            .map_err(|e| corrupt_because("field `config`", e))?;
         let d = f.observation_dim;
         for (what, v, len) in [
             ("input_mean", &f.input_mean, d),
@@ -225,7 +239,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         };
         model
             .set_covariance(covariance)
-            .map_err(|_| corrupt("field `covariance` is not symmetric positive definite"))?;
+            .map_err(|e| corrupt_because("field `covariance`", e))?;
         Ok(model)
     }
 
@@ -253,9 +267,9 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// [`PolicyError::Io`].
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), PolicyError> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_json()).map_err(|e| PolicyError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
+        std::fs::write(path, self.to_json()).map_err(|source| PolicyError::Io {
+            path: path.to_path_buf(),
+            source,
         })
     }
 
@@ -265,9 +279,9 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// [`PolicyError::Io`], or as [`from_json`](Self::from_json).
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PolicyError> {
         let path = path.as_ref();
-        let s = std::fs::read_to_string(path).map_err(|e| PolicyError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
+        let s = std::fs::read_to_string(path).map_err(|source| PolicyError::Io {
+            path: path.to_path_buf(),
+            source,
         })?;
         Self::from_json(&s)
     }

@@ -100,15 +100,17 @@
 //! per-thread scratch buffer (a `thread_local!` `Vec`, grown once per thread
 //! to the largest network it evaluates), so they do not allocate in steady
 //! state and the model is `Send + Sync` (share it by reference across
-//! threads). Training preallocates its minibatch buffers once per
-//! [`Trainer`] (one per [`GaussianMlp::fit`]); nothing in this crate
-//! allocates per sample or per minibatch. The minibatch matrix products go
-//! through nalgebra's `gemm` on views of those buffers, which runs
-//! `matrixmultiply`'s runtime-detected AVX2/AVX-512 kernels (`matrixmultiply`
-//! itself allocates its packing buffer inside each product; that is outside
-//! this crate's control). When `NU ≤ 5` the output layer is padded to 8
-//! rows inside the batch buffers so that its products take the same SIMD
-//! path.
+//! threads). Training preallocates its minibatch workspace (the weights in
+//! the training arithmetic, every layer's activations, two gradient buffers
+//! and the parameter gradient) once per [`AdamFitter`] (one per
+//! [`GaussianMlp::fit`]) and reuses it for every minibatch of every epoch;
+//! nothing in this crate allocates per sample or per minibatch. The three
+//! matrix products per layer and minibatch go through
+//! `faer::linalg::matmul::matmul` with `Par::Seq` (no threads inside a
+//! product: callers parallelise over seeds or runs) and write into that
+//! workspace. faer packs operands into a per-thread buffer that it allocates
+//! on a thread's first large product, so steady-state training does not
+//! allocate.
 //!
 //! ## Example
 //!
@@ -156,7 +158,7 @@ mod train;
 pub use action::{GaussianAction, Policy};
 pub use config::{Activation, Arithmetic, MlpConfig, TrainConfig};
 pub use dataset::{Dataset, PSD_TOLERANCE, SYMMETRY_TOLERANCE, Sample};
-pub use error::PolicyError;
+pub use error::{FormatSource, PolicyError};
 pub use io::{FORMAT_NAME, FORMAT_VERSION};
 pub use mlp::{COVARIANCE_EIGEN_FLOOR, GaussianMlp, ZERO_STD_RELATIVE};
-pub use train::{TrainReport, Trainer, covariance_from_precisions};
+pub use train::{AdamFitter, TrainReport, covariance_from_precisions};

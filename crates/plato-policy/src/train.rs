@@ -27,18 +27,25 @@ pub struct TrainReport {
     pub loss_per_epoch: Vec<f64>,
 }
 
-/// Adam optimiser state and preallocated minibatch buffers for one model and
-/// one configuration. [`GaussianMlp::fit`] builds one per call; use it
-/// directly to run epochs one at a time (e.g. for early stopping).
+/// Fits a [`GaussianMlp`]'s weights with Adam, one epoch at a time: the Adam
+/// optimiser state (moments, step count) and the preallocated minibatch
+/// workspace for one model shape and one configuration.
+/// [`GaussianMlp::fit`] builds one per call; use it directly to run epochs
+/// one at a time (e.g. for early stopping). (It only fits the network; the
+/// PLATO training loop that collects data and calls the fit lives in
+/// `plato-algos`.)
 ///
 /// An epoch shuffles the sample indices (ChaCha8 seeded from
-/// [`TrainConfig::seed`] when the trainer is built), walks them in
+/// [`TrainConfig::seed`] when the fitter is built), walks them in
 /// minibatches of [`TrainConfig::batch_size`] (the last one holds the
-/// remainder) and takes one Adam step per minibatch. No allocation happens
-/// inside an epoch unless the dataset length changed since the previous one
-/// (then the index permutation is rebuilt once).
+/// remainder) and takes one Adam step per minibatch. The minibatch buffers
+/// (weights in the pass arithmetic, activations, gradients) are allocated
+/// when the fitter is built and reused by every minibatch and epoch; no
+/// allocation happens inside an epoch unless the dataset length changed
+/// since the previous one (then the index permutation is rebuilt once) or
+/// the batch grew (then the buffers are rebuilt once).
 #[derive(Debug, Clone)]
-pub struct Trainer<const NU: usize> {
+pub struct AdamFitter<const NU: usize> {
     config: TrainConfig,
     work: Work,
     n_params: usize,
@@ -49,8 +56,8 @@ pub struct Trainer<const NU: usize> {
     sizes: Vec<usize>,
 }
 
-impl<const NU: usize> Trainer<NU> {
-    /// A trainer for `model` on data like `data`. Sets the model's
+impl<const NU: usize> AdamFitter<NU> {
+    /// A fitter for `model` on data like `data`. Sets the model's
     /// normalisation from `data` if it has none yet.
     ///
     /// # Errors
@@ -83,7 +90,7 @@ impl<const NU: usize> Trainer<NU> {
         })
     }
 
-    /// Epochs run so far by this trainer.
+    /// Epochs run so far by this fitter.
     pub fn epochs_run(&self) -> usize {
         self.epoch
     }
@@ -93,7 +100,7 @@ impl<const NU: usize> Trainer<NU> {
     ///
     /// # Errors
     /// [`PolicyError::DimensionMismatch`] if `model` or `data` do not match
-    /// the ones the trainer was built for, [`PolicyError::EmptyDataset`],
+    /// the ones the fitter was built for, [`PolicyError::EmptyDataset`],
     /// and [`PolicyError::Diverged`] if a minibatch loss or gradient became
     /// non-finite. That minibatch's step is then not applied, so the
     /// parameters stay finite (the earlier steps of the epoch are kept;
@@ -106,7 +113,7 @@ impl<const NU: usize> Trainer<NU> {
         model.check_data(data)?;
         if model.parameter_count() != self.n_params || model.sizes != self.sizes {
             return Err(PolicyError::DimensionMismatch {
-                what: "model parameters (trainer built for another model)",
+                what: "model parameters (fitter built for another model)",
                 expected: self.n_params,
                 found: model.parameter_count(),
             });
@@ -348,13 +355,13 @@ impl<const NU: usize> GaussianMlp<NU> {
         config.validate()?;
         self.check_data(data)?;
         let covariance = covariance_from_precisions(data)?;
-        let mut trainer = Trainer::new(self, data, config)?;
+        let mut fitter = AdamFitter::new(self, data, config)?;
         let backup = self.params.clone();
         let initial_loss = self.loss(data)?;
         let epochs = config.epochs_for(data.len());
         let mut loss_per_epoch = Vec::with_capacity(epochs);
         for _ in 0..epochs {
-            match trainer.epoch(self, data) {
+            match fitter.epoch(self, data) {
                 Ok(l) => loss_per_epoch.push(l),
                 Err(e) => {
                     self.params.copy_from_slice(&backup);

@@ -30,7 +30,7 @@ fn push_and_read_back() {
     assert_eq!(d.observations_flat().len(), 6);
     d.clear();
     assert!(d.is_empty());
-    assert_eq!(d.mean_precision(), Err(PolicyError::EmptyDataset));
+    assert_matches!(d.mean_precision(), Err(PolicyError::EmptyDataset));
 }
 
 #[test]
@@ -46,14 +46,14 @@ fn rejects_bad_samples_and_stays_unchanged() {
             found: 1
         })
     ));
-    assert_eq!(
+    assert_matches!(
         d.push(&[1.0, f64::NAN], mu, good),
         Err(PolicyError::NonFinite {
             what: "observation",
             index: 1
         })
     );
-    assert_eq!(
+    assert_matches!(
         d.push(
             &[1.0, 2.0],
             SVector::<f64, 2>::new(f64::INFINITY, 0.0),
@@ -74,7 +74,7 @@ fn rejects_bad_samples_and_stays_unchanged() {
         })
     ));
     let asym = SMatrix::<f64, 2, 2>::new(1.0, 0.5, 0.0, 1.0);
-    assert_eq!(
+    assert_matches!(
         d.push(&[1.0, 2.0], mu, asym),
         Err(PolicyError::InvalidPrecision {
             reason: "not symmetric"

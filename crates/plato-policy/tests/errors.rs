@@ -26,7 +26,7 @@ fn field_of(e: PolicyError) -> String {
 
 #[test]
 fn train_config_errors_name_field_and_range() {
-    assert_eq!(TrainConfig::default().validate(), Ok(()));
+    assert_matches!(TrainConfig::default().validate(), Ok(()));
     let cases: Vec<(TrainConfig, &str)> = vec![
         (
             TrainConfig {
@@ -136,7 +136,7 @@ fn mlp_config_errors() {
 #[test]
 fn act_rejects_wrong_length_and_non_finite() {
     let m = GaussianMlp::<2>::new(3, MlpConfig::default()).unwrap();
-    assert_eq!(
+    assert_matches!(
         m.act(&[1.0, 2.0]),
         Err(PolicyError::DimensionMismatch {
             what: "observation",
@@ -144,14 +144,14 @@ fn act_rejects_wrong_length_and_non_finite() {
             found: 2
         })
     );
-    assert_eq!(
+    assert_matches!(
         m.act(&[1.0, f64::NAN, 0.0]),
         Err(PolicyError::NonFinite {
             what: "observation",
             index: 1
         })
     );
-    assert_eq!(
+    assert_matches!(
         m.act(&[f64::NEG_INFINITY, 0.0, 0.0]),
         Err(PolicyError::NonFinite {
             what: "observation",
@@ -180,11 +180,11 @@ fn act_rejects_wrong_length_and_non_finite() {
 fn training_and_loss_reject_bad_data() {
     let mut m = GaussianMlp::<2>::new(3, MlpConfig::default()).unwrap();
     let empty = Dataset::<2>::new(3).unwrap();
-    assert_eq!(
+    assert_matches!(
         m.fit(&empty, &TrainConfig::default()),
         Err(PolicyError::EmptyDataset)
     );
-    assert_eq!(m.loss(&empty), Err(PolicyError::EmptyDataset));
+    assert_matches!(m.loss(&empty), Err(PolicyError::EmptyDataset));
     let other = Dataset::<2>::new(4).unwrap();
     assert!(matches!(
         m.fit(&other, &TrainConfig::default()),
@@ -198,7 +198,7 @@ fn training_and_loss_reject_bad_data() {
         SMatrix::<f64, 2, 2>::zeros(),
     )
     .unwrap();
-    assert_eq!(
+    assert_matches!(
         m.fit(&zero, &TrainConfig::default()),
         Err(PolicyError::DegeneratePrecision)
     );
@@ -206,7 +206,7 @@ fn training_and_loss_reject_bad_data() {
 
     let data = small_data();
     let mut g = vec![0.0; m.parameter_count()];
-    assert_eq!(
+    assert_matches!(
         m.loss_and_gradient(&data, &[], &mut g),
         Err(PolicyError::EmptyDataset)
     );
@@ -226,7 +226,7 @@ fn training_and_loss_reject_bad_data() {
     ));
     let mut bad = m.parameters().to_vec();
     bad[3] = f64::NAN;
-    assert_eq!(
+    assert_matches!(
         m.set_parameters(&bad),
         Err(PolicyError::NonFinite {
             what: "parameters",

@@ -46,7 +46,7 @@ fn nan_hidden_pre_activation_is_an_error() {
     let mut jac = nalgebra::DMatrix::<f64>::zeros(1, 1);
     assert!(is_non_finite_error(&m.mean_jacobian(&[1e308], &mut jac)));
     // An infinite pre-activation that ReLU would zero is reported too.
-    assert_eq!(
+    assert_matches!(
         m.act(&[-1e308]).map(|a| a.mean[0]),
         Err(PolicyError::NonFinite {
             what: "pre-activation",
@@ -54,7 +54,7 @@ fn nan_hidden_pre_activation_is_an_error() {
         })
     );
     // Large but representable values pass: a1 = [2e307, 2e307], z2 = 0.
-    assert_eq!(m.act(&[1e307]).map(|a| a.mean[0]), Ok(0.5));
+    assert_matches!(m.act(&[1e307]).map(|a| a.mean[0]), Ok(v) if v == 0.5);
 }
 
 /// An observation far outside the data overflows the whitening.

@@ -116,12 +116,10 @@ fn corrupt_or_foreign_files_are_errors() {
         1,
     );
     assert_ne!(wrong_version, json);
-    assert_eq!(
+    assert_matches!(
         GaussianMlp::<4>::from_json(&wrong_version),
-        Err(PolicyError::UnsupportedVersion {
-            found: FORMAT_VERSION + 1,
-            supported: FORMAT_VERSION
-        })
+        Err(PolicyError::UnsupportedVersion { found, supported })
+            if found == FORMAT_VERSION + 1 && supported == FORMAT_VERSION
     );
     let cases = [
         json[..json.len() / 2].to_string(),
@@ -139,7 +137,7 @@ fn corrupt_or_foreign_files_are_errors() {
         assert_ne!(bad, json);
         let r = GaussianMlp::<4>::from_json(&bad);
         assert!(
-            matches!(r, Err(PolicyError::Format(_))),
+            matches!(r, Err(PolicyError::Format { .. })),
             "{r:?} for {}",
             &bad[..bad.len().min(80)]
         );
@@ -216,9 +214,10 @@ fn edited(m: &GaussianMlp<4>, edit: impl FnOnce(&mut serde_json::Value)) -> Stri
     serde_json::to_string(&v).unwrap()
 }
 
+/// The full message (`Display`) of a [`PolicyError::Format`].
 fn format_message(r: Result<GaussianMlp<4>, PolicyError>) -> String {
     match r {
-        Err(PolicyError::Format(msg)) => msg,
+        Err(e @ PolicyError::Format { .. }) => e.to_string(),
         other => panic!("expected a Format error, got {other:?}"),
     }
 }
@@ -279,4 +278,51 @@ fn degenerate_input_std_is_refused_at_load() {
         v["input_std"][2] = serde_json::json!(f64::MIN_POSITIVE)
     });
     assert!(GaussianMlp::<4>::from_json(&json).is_ok());
+}
+
+/// Errors of other layers stay attached as the `source` of the error that
+/// wraps them (and their message is repeated in its `Display`).
+#[test]
+fn wrapped_errors_keep_their_source() {
+    use std::error::Error as _;
+    let (m, _) = trained();
+
+    let missing = temp_path("missing-for-source");
+    let e = GaussianMlp::<4>::load(&missing).unwrap_err();
+    let io = e
+        .source()
+        .and_then(|s| s.downcast_ref::<std::io::Error>())
+        .expect("an io::Error source");
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+    assert!(e.to_string().ends_with(&io.to_string()), "{e}");
+    assert_matches!(e, PolicyError::Io { ref path, .. } if *path == missing);
+
+    let e = GaussianMlp::<4>::from_json("{ not json").unwrap_err();
+    assert!(
+        e.source()
+            .and_then(|s| s.downcast_ref::<serde_json::Error>())
+            .is_some_and(|j| j.is_syntax()),
+        "{e:?}"
+    );
+
+    let json = edited(&m, |v| v["version"] = serde_json::json!("1"));
+    let e = GaussianMlp::<4>::from_json(&json).unwrap_err();
+    let inner = e
+        .source()
+        .and_then(|s| s.downcast_ref::<serde_json::Error>())
+        .expect("a serde_json source");
+    assert!(inner.is_data(), "{inner}");
+
+    let json = edited(&m, |v| v["config"]["hidden"] = serde_json::json!([40, 0]));
+    let e = GaussianMlp::<4>::from_json(&json).unwrap_err();
+    let inner = e
+        .source()
+        .and_then(|s| s.downcast_ref::<PolicyError>())
+        .expect("a PolicyError source");
+    assert_matches!(inner, PolicyError::InvalidConfig { field, .. } if field == "MlpConfig::hidden[1]");
+
+    // Errors without an underlying cause have no source.
+    let json = edited(&m, |v| v["colour"] = serde_json::json!(3));
+    let e = GaussianMlp::<4>::from_json(&json).unwrap_err();
+    assert!(e.source().is_none(), "{e:?}");
 }

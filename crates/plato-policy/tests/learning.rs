@@ -3,7 +3,7 @@
 
 use nalgebra::{SMatrix, SVector};
 use plato_policy::{
-    Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, PolicyError, TrainConfig, Trainer,
+    AdamFitter, Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, PolicyError, TrainConfig,
     covariance_from_precisions,
 };
 use rand::{Rng, SeedableRng};
@@ -224,7 +224,7 @@ fn singular_average_precision_is_floored() {
         .unwrap();
         d
     };
-    assert_eq!(
+    assert_matches!(
         covariance_from_precisions(&zero),
         Err(PolicyError::DegeneratePrecision)
     );
@@ -341,31 +341,31 @@ fn training_is_deterministic_given_seeds() {
     assert_ne!(i1.parameters(), i2.parameters());
 }
 
-/// The trainer runs epochs one by one, matching `fit`, and copes with a
+/// The Adam fitter runs epochs one by one, matching `fit`, and copes with a
 /// dataset that grows between epochs.
 #[test]
-fn trainer_epochs_match_fit_and_follow_growing_data() {
+fn fitter_epochs_match_fit_and_follow_growing_data() {
     let target = Target::new(16);
     let data = sample_dataset(&target, 600, 17);
     let config = train_config(3);
     let mut by_fit = GaussianMlp::<4>::new(D, MlpConfig::default()).unwrap();
     let report = by_fit.fit(&data, &config).unwrap();
     let mut by_epoch = GaussianMlp::<4>::new(D, MlpConfig::default()).unwrap();
-    let mut trainer = Trainer::new(&mut by_epoch, &data, &config).unwrap();
+    let mut fitter = AdamFitter::new(&mut by_epoch, &data, &config).unwrap();
     let losses: Vec<f64> = (0..3)
-        .map(|_| trainer.epoch(&mut by_epoch, &data).unwrap())
+        .map(|_| fitter.epoch(&mut by_epoch, &data).unwrap())
         .collect();
     assert_eq!(losses, report.loss_per_epoch);
     assert_eq!(by_epoch.parameters(), by_fit.parameters());
-    assert_eq!(trainer.epochs_run(), 3);
+    assert_eq!(fitter.epochs_run(), 3);
 
     let mut grown = data.clone();
     for s in sample_dataset(&target, 100, 18).iter() {
         grown.push(s.observation, s.mean, s.precision).unwrap();
     }
-    let l = trainer.epoch(&mut by_epoch, &grown).unwrap();
+    let l = fitter.epoch(&mut by_epoch, &grown).unwrap();
     assert!(l.is_finite());
-    // A trainer refuses a model of another shape.
+    // A fitter refuses a model of another shape.
     let mut other = GaussianMlp::<4>::new(
         D,
         MlpConfig {
@@ -375,7 +375,7 @@ fn trainer_epochs_match_fit_and_follow_growing_data() {
     )
     .unwrap();
     assert!(matches!(
-        trainer.epoch(&mut other, &data),
+        fitter.epoch(&mut other, &data),
         Err(PolicyError::DimensionMismatch { .. })
     ));
 }
