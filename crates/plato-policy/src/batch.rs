@@ -224,6 +224,9 @@ impl<T: Real> BatchWork<T> {
     /// most `cap`) with the loaded weights. Returns the *sum* of the
     /// per-sample losses; with `Some(scale)` leaves `scale · ∂(sum)/∂θ` in the
     /// gradient buffer (see [`add_gradient_to`](Self::add_gradient_to)).
+    /// (Always inlined, so that it is compiled for the instruction set its
+    /// caller dispatched to.)
+    #[inline(always)]
     pub fn pass<const NU: usize>(
         &mut self,
         model: &GaussianMlp<NU>,

@@ -6,6 +6,8 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use faer::traits::pulp::{Arch, Simd, WithSimd};
+
 use crate::batch::{BatchWork, Real};
 use crate::config::Arithmetic;
 use crate::mlp::COVARIANCE_EIGEN_FLOOR;
@@ -214,6 +216,7 @@ impl Work {
 
 /// True if every entry is finite: `x · 0` is NaN exactly for NaN and ±∞,
 /// and eight independent accumulators keep the pass vectorised.
+#[inline(always)]
 fn all_finite<T: Real>(v: &[T]) -> bool {
     let mut acc = [T::ZERO; 8];
     let mut chunks = v.chunks_exact(8);
@@ -273,12 +276,57 @@ fn run_epoch<const NU: usize, T: Real>(
     epoch: usize,
 ) -> Result<f64, PolicyError> {
     work.load_weights(&model.params);
-    let result = epoch_steps(model, data, perm, cfg, work, moments, step, epoch);
+    let result = Arch::new().dispatch(EpochSteps {
+        model,
+        data,
+        perm,
+        cfg,
+        work,
+        moments,
+        step,
+        epoch,
+    });
     work.store_weights(&mut model.params);
     result
 }
 
+/// The arguments of [`epoch_steps`], run through pulp's runtime CPU dispatch
+/// (`faer::traits::pulp`, the SIMD layer faer itself uses): the epoch's own
+/// loops (Adam update, bias and activation passes, loss) are then compiled
+/// for AVX2 + FMA where the CPU has it instead of the SSE2 baseline of an
+/// `x86_64` build. Only the vector width changes (no fused multiply-adds,
+/// no reassociation), so the results are the same bit for bit.
+struct EpochSteps<'a, const NU: usize, T> {
+    model: &'a GaussianMlp<NU>,
+    data: &'a Dataset<NU>,
+    perm: &'a [usize],
+    cfg: &'a TrainConfig,
+    work: &'a mut BatchWork<T>,
+    moments: &'a mut Moments<T>,
+    step: &'a mut i32,
+    epoch: usize,
+}
+
+impl<const NU: usize, T: Real> WithSimd for EpochSteps<'_, NU, T> {
+    type Output = Result<f64, PolicyError>;
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _simd: S) -> Self::Output {
+        epoch_steps(
+            self.model,
+            self.data,
+            self.perm,
+            self.cfg,
+            self.work,
+            self.moments,
+            self.step,
+            self.epoch,
+        )
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn epoch_steps<const NU: usize, T: Real>(
     model: &GaussianMlp<NU>,
     data: &Dataset<NU>,
