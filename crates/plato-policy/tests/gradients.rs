@@ -103,7 +103,7 @@ fn setup<const NU: usize>(
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
-    /// NU = 3: the output layer is padded to 8 rows inside the batched pass.
+    /// NU = 3: an output layer narrower than faer's SIMD register blocks.
     #[test]
     fn parameter_gradient_matches_finite_differences_nu3(
         (d, config) in architecture(),
@@ -122,7 +122,7 @@ proptest! {
         prop_assert_eq!(check_parameter_gradient(&model, &data, &some, 1), Ok(()));
     }
 
-    /// NU = 7: the output layer is large enough for the SIMD product, unpadded.
+    /// NU = 7: an output layer wider than an f64 AVX2 register (4 lanes).
     #[test]
     fn parameter_gradient_matches_finite_differences_nu7(
         (d, config, data) in architecture()
@@ -189,7 +189,9 @@ fn build_dataset<const NU: usize>(d: usize, n: usize, seed: u64) -> Dataset<NU> 
 }
 
 /// The paper's laser network (40 → 40 → 40 → 4, ReLU) with batches larger
-/// than the evaluation chunk, checked on every 7th parameter.
+/// than the evaluation chunk, checked on every 7th parameter. (Its products
+/// are above faer's 16³ small-product threshold, so they take the packed
+/// SIMD kernels; the random architectures above stay below it.)
 #[test]
 fn laser_network_gradient_matches_finite_differences() {
     let data = build_dataset::<4>(40, 300, 11);

@@ -4,8 +4,8 @@ use nalgebra::{SMatrix, SVector};
 use plato_policy::{Activation, Dataset, GaussianMlp, MlpConfig};
 use proptest::prelude::*;
 
-/// A random architecture: observation dimension, hidden widths (some above
-/// the 5 at which the batched products switch to SIMD gemm), activation, seed.
+/// A random architecture: observation dimension, hidden widths (up to 11,
+/// wider than an f32 AVX2 register), activation, seed.
 pub fn architecture() -> impl Strategy<Value = (usize, MlpConfig)> {
     (
         1usize..10,
