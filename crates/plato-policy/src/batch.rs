@@ -14,7 +14,7 @@
 //! allocate.
 
 use std::fmt::Debug;
-use std::ops::{Add, AddAssign, Div, Mul, Sub};
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub, SubAssign};
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
@@ -34,6 +34,8 @@ pub(crate) trait Real:
     + Mul<Output = Self>
     + Div<Output = Self>
     + AddAssign
+    + SubAssign
+    + MulAssign
     + faer::traits::ComplexField
     + 'static
 {
@@ -371,7 +373,7 @@ impl<T: Real> BatchWork<T> {
                 gb.iter_mut().for_each(|v| *v = T::ZERO);
                 for (hj, xj) in hl.chunks_exact_mut(fan_in).zip(x.chunks_exact(fan_in)) {
                     for ((hv, &xv), acc) in hj.iter_mut().zip(xj).zip(gb.iter_mut()) {
-                        *hv = *hv * act_derivative(act, xv);
+                        *hv *= act_derivative(act, xv);
                         *acc += *hv;
                     }
                 }

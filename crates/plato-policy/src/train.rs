@@ -257,7 +257,7 @@ fn adam_update<T: Real>(
         let vn = b2 * *vi + c2 * gi * gi;
         *mi = if mn.abs() < tiny { T::ZERO } else { mn };
         *vi = if vn < tiny { T::ZERO } else { vn };
-        *wi = *wi - lr_t * *mi / (vi.sqrt() + eps_t);
+        *wi -= lr_t * *mi / (vi.sqrt() + eps_t);
     }
 }
 
