@@ -6,6 +6,8 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use faer::traits::pulp::{Arch, Simd, WithSimd};
+
 use crate::batch::{BatchWork, Real};
 use crate::config::Arithmetic;
 use crate::mlp::COVARIANCE_EIGEN_FLOOR;
@@ -27,18 +29,25 @@ pub struct TrainReport {
     pub loss_per_epoch: Vec<f64>,
 }
 
-/// Adam optimiser state and preallocated minibatch buffers for one model and
-/// one configuration. [`GaussianMlp::fit`] builds one per call; use it
-/// directly to run epochs one at a time (e.g. for early stopping).
+/// Fits a [`GaussianMlp`]'s weights with Adam, one epoch at a time: the Adam
+/// optimiser state (moments, step count) and the preallocated minibatch
+/// workspace for one model shape and one configuration.
+/// [`GaussianMlp::fit`] builds one per call; use it directly to run epochs
+/// one at a time (e.g. for early stopping). (It only fits the network; the
+/// PLATO training loop that collects data and calls the fit lives in
+/// `plato-algos`.)
 ///
 /// An epoch shuffles the sample indices (ChaCha8 seeded from
-/// [`TrainConfig::seed`] when the trainer is built), walks them in
+/// [`TrainConfig::seed`] when the fitter is built), walks them in
 /// minibatches of [`TrainConfig::batch_size`] (the last one holds the
-/// remainder) and takes one Adam step per minibatch. No allocation happens
-/// inside an epoch unless the dataset length changed since the previous one
-/// (then the index permutation is rebuilt once).
+/// remainder) and takes one Adam step per minibatch. The minibatch buffers
+/// (weights in the pass arithmetic, activations, gradients) are allocated
+/// when the fitter is built and reused by every minibatch and epoch; no
+/// allocation happens inside an epoch unless the dataset length changed
+/// since the previous one (then the index permutation is rebuilt once) or
+/// the batch grew (then the buffers are rebuilt once).
 #[derive(Debug, Clone)]
-pub struct Trainer<const NU: usize> {
+pub struct AdamFitter<const NU: usize> {
     config: TrainConfig,
     work: Work,
     n_params: usize,
@@ -49,8 +58,8 @@ pub struct Trainer<const NU: usize> {
     sizes: Vec<usize>,
 }
 
-impl<const NU: usize> Trainer<NU> {
-    /// A trainer for `model` on data like `data`. Sets the model's
+impl<const NU: usize> AdamFitter<NU> {
+    /// A fitter for `model` on data like `data`. Sets the model's
     /// normalisation from `data` if it has none yet.
     ///
     /// # Errors
@@ -83,7 +92,7 @@ impl<const NU: usize> Trainer<NU> {
         })
     }
 
-    /// Epochs run so far by this trainer.
+    /// Epochs run so far by this fitter.
     pub fn epochs_run(&self) -> usize {
         self.epoch
     }
@@ -93,7 +102,7 @@ impl<const NU: usize> Trainer<NU> {
     ///
     /// # Errors
     /// [`PolicyError::DimensionMismatch`] if `model` or `data` do not match
-    /// the ones the trainer was built for, [`PolicyError::EmptyDataset`],
+    /// the ones the fitter was built for, [`PolicyError::EmptyDataset`],
     /// and [`PolicyError::Diverged`] if a minibatch loss or gradient became
     /// non-finite. That minibatch's step is then not applied, so the
     /// parameters stay finite (the earlier steps of the epoch are kept;
@@ -106,7 +115,7 @@ impl<const NU: usize> Trainer<NU> {
         model.check_data(data)?;
         if model.parameter_count() != self.n_params || model.sizes != self.sizes {
             return Err(PolicyError::DimensionMismatch {
-                what: "model parameters (trainer built for another model)",
+                what: "model parameters (fitter built for another model)",
                 expected: self.n_params,
                 found: model.parameter_count(),
             });
@@ -158,7 +167,7 @@ impl<const NU: usize> Trainer<NU> {
     }
 }
 
-/// Adam's first and second moments, in the pass arithmetic (padded layout).
+/// Adam's first and second moments, in the pass arithmetic (model layout).
 #[derive(Debug, Clone)]
 struct Moments<T> {
     m: Vec<T>,
@@ -186,12 +195,12 @@ impl Work {
         match arithmetic {
             Arithmetic::F64 => {
                 let w = BatchWork::new(sizes, cap);
-                let n = w.padded_len();
+                let n = w.parameter_len();
                 Work::F64(w, Moments::new(n))
             }
             Arithmetic::F32 => {
                 let w = BatchWork::new(sizes, cap);
-                let n = w.padded_len();
+                let n = w.parameter_len();
                 Work::F32(w, Moments::new(n))
             }
         }
@@ -207,6 +216,7 @@ impl Work {
 
 /// True if every entry is finite: `x · 0` is NaN exactly for NaN and ±∞,
 /// and eight independent accumulators keep the pass vectorised.
+#[inline(always)]
 fn all_finite<T: Real>(v: &[T]) -> bool {
     let mut acc = [T::ZERO; 8];
     let mut chunks = v.chunks_exact(8);
@@ -247,7 +257,7 @@ fn adam_update<T: Real>(
         let vn = b2 * *vi + c2 * gi * gi;
         *mi = if mn.abs() < tiny { T::ZERO } else { mn };
         *vi = if vn < tiny { T::ZERO } else { vn };
-        *wi = *wi - lr_t * *mi / (vi.sqrt() + eps_t);
+        *wi -= lr_t * *mi / (vi.sqrt() + eps_t);
     }
 }
 
@@ -266,12 +276,57 @@ fn run_epoch<const NU: usize, T: Real>(
     epoch: usize,
 ) -> Result<f64, PolicyError> {
     work.load_weights(&model.params);
-    let result = epoch_steps(model, data, perm, cfg, work, moments, step, epoch);
+    let result = Arch::new().dispatch(EpochSteps {
+        model,
+        data,
+        perm,
+        cfg,
+        work,
+        moments,
+        step,
+        epoch,
+    });
     work.store_weights(&mut model.params);
     result
 }
 
+/// The arguments of [`epoch_steps`], run through pulp's runtime CPU dispatch
+/// (`faer::traits::pulp`, the SIMD layer faer itself uses): the epoch's own
+/// loops (Adam update, bias and activation passes, loss) are then compiled
+/// for AVX2 + FMA where the CPU has it instead of the SSE2 baseline of an
+/// `x86_64` build. Only the vector width changes (no fused multiply-adds,
+/// no reassociation), so the results are the same bit for bit.
+struct EpochSteps<'a, const NU: usize, T> {
+    model: &'a GaussianMlp<NU>,
+    data: &'a Dataset<NU>,
+    perm: &'a [usize],
+    cfg: &'a TrainConfig,
+    work: &'a mut BatchWork<T>,
+    moments: &'a mut Moments<T>,
+    step: &'a mut i32,
+    epoch: usize,
+}
+
+impl<const NU: usize, T: Real> WithSimd for EpochSteps<'_, NU, T> {
+    type Output = Result<f64, PolicyError>;
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _simd: S) -> Self::Output {
+        epoch_steps(
+            self.model,
+            self.data,
+            self.perm,
+            self.cfg,
+            self.work,
+            self.moments,
+            self.step,
+            self.epoch,
+        )
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn epoch_steps<const NU: usize, T: Real>(
     model: &GaussianMlp<NU>,
     data: &Dataset<NU>,
@@ -290,7 +345,7 @@ fn epoch_steps<const NU: usize, T: Real>(
         let idx = &perm[start..end];
         let scale = 1.0 / idx.len() as f64;
         let batch_loss = work.pass(model, data, idx, Some(scale));
-        let (pg, pw, lay) = work.gradient_weights_layout();
+        let (pg, pw, layers) = work.gradient_weights_layers();
         if !(batch_loss.is_finite() && all_finite(pg)) {
             return Err(PolicyError::Diverged { epoch });
         }
@@ -299,8 +354,7 @@ fn epoch_steps<const NU: usize, T: Real>(
         // Adam with the bias corrections folded into the step size and
         // epsilon (Kingma & Ba, end of section 2):
         // θ ← θ − α √(1−β₂ᵗ)/(1−β₁ᵗ) · m / (√v + ε √(1−β₂ᵗ)),
-        // on the padded `T` weights (the padding rows have zero gradient and
-        // stay zero).
+        // on the `T` weights; weight decay on the weights, not the biases.
         let bc1 = 1.0 - cfg.beta1.powi(*step);
         let bc2 = (1.0 - cfg.beta2.powi(*step)).sqrt();
         let hyper = (
@@ -311,25 +365,17 @@ fn epoch_steps<const NU: usize, T: Real>(
         );
         let wd = T::of(cfg.weight_decay);
         let (m, v) = (&mut moments.m, &mut moments.v);
-        for &(_, poff, fan_in, _, rows) in lay {
-            let nw = fan_in * rows;
-            let (wr, br) = (poff..poff + nw, poff + nw..poff + nw + rows);
-            adam_update(
-                &mut pw[wr.clone()],
-                &pg[wr.clone()],
-                &mut m[wr.clone()],
-                &mut v[wr],
-                wd,
-                hyper,
-            );
-            adam_update(
-                &mut pw[br.clone()],
-                &pg[br.clone()],
-                &mut m[br.clone()],
-                &mut v[br],
-                T::ZERO,
-                hyper,
-            );
+        for span in layers {
+            for (range, decay) in [(span.weights(), wd), (span.biases(), T::ZERO)] {
+                adam_update(
+                    &mut pw[range.clone()],
+                    &pg[range.clone()],
+                    &mut m[range.clone()],
+                    &mut v[range],
+                    decay,
+                    hyper,
+                );
+            }
         }
         start = end;
     }
@@ -357,13 +403,13 @@ impl<const NU: usize> GaussianMlp<NU> {
         config.validate()?;
         self.check_data(data)?;
         let covariance = covariance_from_precisions(data)?;
-        let mut trainer = Trainer::new(self, data, config)?;
+        let mut fitter = AdamFitter::new(self, data, config)?;
         let backup = self.params.clone();
         let initial_loss = self.loss(data)?;
         let epochs = config.epochs_for(data.len());
         let mut loss_per_epoch = Vec::with_capacity(epochs);
         for _ in 0..epochs {
-            match trainer.epoch(self, data) {
+            match fitter.epoch(self, data) {
                 Ok(l) => loss_per_epoch.push(l),
                 Err(e) => {
                     self.params.copy_from_slice(&backup);
