@@ -1,6 +1,6 @@
 //! Evaluation of learned quadrotor policies: flights of the policy alone
 //! until the first failure or the cap (MTTF), and single traced flights,
-//! through the generic [`evaluate_flights`] and [`fly_policy`] on
+//! through the generic [`evaluate_flights`](crate::evaluate_flights) and [`fly_policy`] on
 //! [`QuadrotorTask`].
 
 use plato_dynamics::Dynamics;
@@ -10,7 +10,7 @@ use plato_world::Scene;
 
 use crate::config::TrainerConfig;
 use crate::error::AlgoError;
-use crate::policy_flight::{cap_steps, evaluate_flights, fly_policy};
+use crate::policy_flight::{cap_steps, evaluate_made, fly_policy};
 use crate::quadrotor_task::QuadrotorTask;
 use crate::record::EvalReport;
 use crate::task::Task;
@@ -50,8 +50,20 @@ pub fn evaluate_policy<P: Policy<4> + Sync + ?Sized>(
     seed: u64,
     iteration: usize,
 ) -> Result<EvalReport, AlgoError> {
-    let (task, _) = QuadrotorTask::evaluation(config, seed, iteration, 0)?;
-    evaluate_flights(&task, policy, iteration)
+    config.validate()?;
+    let expected = QuadrotorTask::observation_dim_of(config)?;
+    if policy.observation_dim() != expected {
+        return Err(AlgoError::config(
+            "policy.observation_dim()",
+            policy.observation_dim(),
+            format!("{expected} (the configured observation)"),
+        ));
+    }
+    let protocol = QuadrotorTask::evaluation_protocol_of(config);
+    let dt = config.quadrotor.dt;
+    evaluate_made(policy, protocol, dt, |k| {
+        QuadrotorTask::evaluation_of_valid(config, seed, iteration, k)
+    })
 }
 
 /// Flies evaluation flight `flight` of [`evaluate_policy`] (same world,

@@ -145,11 +145,32 @@ where
             format!("{} (the task's observation)", task.observation_dim()),
         ));
     }
+    evaluate_made(
+        policy,
+        task.evaluation_protocol(),
+        task.dynamics().dt(),
+        |k| task.evaluation_flight(iteration, k),
+    )
+}
+
+/// [`evaluate_flights`] with the flights' tasks made by `make(k)` (task,
+/// noise seed) and the control period `dt` (s), for callers that have no
+/// task to ask (e.g. an evaluation from a configuration alone).
+pub(crate) fn evaluate_made<T, P, const NX: usize, const NDX: usize, const NU: usize>(
+    policy: &P,
+    protocol: crate::EvalProtocol,
+    dt: f64,
+    make: impl Fn(usize) -> Result<(T, u64), AlgoError> + Sync,
+) -> Result<EvalReport, AlgoError>
+where
+    T: Task<NX, NDX, NU>,
+    P: Policy<NU> + Sync + ?Sized,
+{
     let crate::EvalProtocol {
         flights,
         max_flight_time_s,
         control_noise,
-    } = task.evaluation_protocol();
+    } = protocol;
     if flights == 0 {
         return Err(AlgoError::config("flights", flights, "at least 1"));
     }
@@ -160,12 +181,11 @@ where
             "a duration > 0 s",
         ));
     }
-    let dt = task.dynamics().dt();
     let cap_steps = cap_steps(max_flight_time_s, dt);
     let results: Vec<Result<FlightOutcome, AlgoError>> = (0..flights)
         .into_par_iter()
         .map(|k| {
-            let (mut flight_task, noise_seed) = task.evaluation_flight(iteration, k)?;
+            let (mut flight_task, noise_seed) = make(k)?;
             fly_policy(
                 &mut flight_task,
                 policy,

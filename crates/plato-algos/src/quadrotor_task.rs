@@ -116,7 +116,34 @@ impl QuadrotorTask {
         Self::evaluation_of_valid(config, seed, iteration, flight)
     }
 
-    fn evaluation_of_valid(
+    /// The observation length of `config`'s learner.
+    ///
+    /// # Errors
+    /// [`AlgoError::InvalidConfig`] for an invalid observation.
+    pub(crate) fn observation_dim_of(config: &TrainerConfig) -> Result<usize, AlgoError> {
+        let o = QuadrotorObservation::new(
+            &config.observation,
+            command_dim(config),
+            config.noise.proprioceptive,
+        )?;
+        Ok(o.dim())
+    }
+
+    /// The evaluation protocol of `config`.
+    pub(crate) fn evaluation_protocol_of(config: &TrainerConfig) -> EvalProtocol {
+        let e = &config.evaluation;
+        EvalProtocol {
+            flights: e.flights,
+            max_flight_time_s: e.max_flight_time_s,
+            control_noise: if e.noise {
+                config.noise.control_rad_s
+            } else {
+                0.0
+            },
+        }
+    }
+
+    pub(crate) fn evaluation_of_valid(
         config: &TrainerConfig,
         seed: u64,
         iteration: usize,
@@ -328,15 +355,6 @@ impl Task<13, 12, 4> for QuadrotorTask {
     }
 
     fn evaluation_protocol(&self) -> EvalProtocol {
-        let e = &self.config.evaluation;
-        EvalProtocol {
-            flights: e.flights,
-            max_flight_time_s: e.max_flight_time_s,
-            control_noise: if e.noise {
-                self.config.noise.control_rad_s
-            } else {
-                0.0
-            },
-        }
+        Self::evaluation_protocol_of(&self.config)
     }
 }
