@@ -130,22 +130,24 @@ fn benches(c: &mut Criterion) {
     bench_wide_epoch(c);
 }
 
+/// The minimum over `reps` runs of the mean wall time (s) of `inner` calls of `f`.
+fn best(reps: usize, inner: usize, f: &mut dyn FnMut()) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..inner {
+                f();
+            }
+            t.elapsed().as_secs_f64() / inner as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Best-of-N wall times (the minimum over repeated runs), printed when the
 /// environment variable `POLICY_BEST_OF` is set. On a shared, loaded machine
 /// the minimum is a more faithful estimate of the one-core cost than
 /// criterion's mean or median, which include preemption by other processes.
 fn best_of_report() {
-    fn best(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
-        (0..reps)
-            .map(|_| {
-                let t = Instant::now();
-                for _ in 0..inner {
-                    f();
-                }
-                t.elapsed().as_secs_f64() / inner as f64
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
     for (name, obs_dim) in [("laser_40", 40), ("camera_110", 110)] {
         let data = dataset(obs_dim, 10_000, 7);
         let mut model = GaussianMlp::<NU>::new(obs_dim, MlpConfig::default()).expect("valid net");
@@ -155,44 +157,36 @@ fn best_of_report() {
         };
         model.fit(&data, &warm).expect("fit");
         let obs: Vec<f64> = data.observation(17).expect("sample").to_vec();
-        let act = best(2000, 100, || {
+        let act = best(2000, 100, &mut || {
             black_box(model.act(black_box(&obs)).expect("act"));
         });
         let mut jac = DMatrix::<f64>::zeros(NU, obs_dim);
-        let jacobian = best(1000, 20, || {
+        let jacobian = best(1000, 20, &mut || {
             black_box(model.mean_jacobian(black_box(&obs), &mut jac).expect("jac"));
         });
         println!("best-of {name}/act: {:.3} µs", act * 1e6);
         println!("best-of {name}/mean_jacobian: {:.3} µs", jacobian * 1e6);
-        for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
-            let config = TrainConfig {
-                arithmetic,
-                ..TrainConfig::default()
-            };
-            let mut m = model.clone();
-            let mut fitter = AdamFitter::new(&mut m, &data, &config).expect("fitter");
-            let epoch = best(150, 1, || {
-                black_box(fitter.epoch(&mut m, &data).expect("epoch"));
-            });
-            println!(
-                "best-of {name}/epoch_10k_batch64_{label}: {:.3} ms",
-                epoch * 1e3
-            );
-        }
+        best_epochs(name, &model, &data, 150);
     }
     let (model, data) = wide_model();
+    best_epochs("laser_256", &model, &data, 20);
+}
+
+/// Prints the best-of-`reps` epoch time of `model` on `data` in both
+/// training arithmetics.
+fn best_epochs(name: &str, model: &GaussianMlp<NU>, data: &Dataset<NU>, reps: usize) {
     for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
         let config = TrainConfig {
             arithmetic,
             ..TrainConfig::default()
         };
         let mut m = model.clone();
-        let mut fitter = AdamFitter::new(&mut m, &data, &config).expect("fitter");
-        let epoch = best(20, 1, || {
-            black_box(fitter.epoch(&mut m, &data).expect("epoch"));
+        let mut fitter = AdamFitter::new(&mut m, data, &config).expect("fitter");
+        let epoch = best(reps, 1, &mut || {
+            black_box(fitter.epoch(&mut m, data).expect("epoch"));
         });
         println!(
-            "best-of laser_256/epoch_10k_batch64_{label}: {:.3} ms",
+            "best-of {name}/epoch_10k_batch64_{label}: {:.3} ms",
             epoch * 1e3
         );
     }
