@@ -57,17 +57,7 @@ fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
     group
         .sample_size(30)
         .measurement_time(Duration::from_secs(6));
-    for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
-        let config = TrainConfig {
-            arithmetic,
-            ..TrainConfig::default()
-        };
-        let mut train_model = model.clone();
-        let mut fitter = AdamFitter::new(&mut train_model, &data, &config).expect("fitter");
-        group.bench_function(format!("epoch_10k_batch64_{label}"), |b| {
-            b.iter(|| black_box(fitter.epoch(&mut train_model, &data).expect("epoch")))
-        });
-    }
+    bench_epochs(&mut group, &model, &data);
     let one = TrainConfig {
         epochs: 1,
         ..TrainConfig::default()
@@ -102,6 +92,26 @@ fn wide_model() -> (GaussianMlp<NU>, Dataset<NU>) {
     (model, data)
 }
 
+/// `epoch_10k_batch64_{f32,f64}`: one training epoch of `model` on `data`
+/// in each training arithmetic, in `group`.
+fn bench_epochs(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    model: &GaussianMlp<NU>,
+    data: &Dataset<NU>,
+) {
+    for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
+        let config = TrainConfig {
+            arithmetic,
+            ..TrainConfig::default()
+        };
+        let mut train_model = model.clone();
+        let mut fitter = AdamFitter::new(&mut train_model, data, &config).expect("fitter");
+        group.bench_function(format!("epoch_10k_batch64_{label}"), |b| {
+            b.iter(|| black_box(fitter.epoch(&mut train_model, data).expect("epoch")))
+        });
+    }
+}
+
 /// One training epoch (10,000 samples, batch 64) of a wide laser network,
 /// 40 → 256 → 256 → 4, in both arithmetics.
 fn bench_wide_epoch(c: &mut Criterion) {
@@ -110,17 +120,7 @@ fn bench_wide_epoch(c: &mut Criterion) {
     group
         .sample_size(20)
         .measurement_time(Duration::from_secs(10));
-    for (label, arithmetic) in [("f32", Arithmetic::F32), ("f64", Arithmetic::F64)] {
-        let config = TrainConfig {
-            arithmetic,
-            ..TrainConfig::default()
-        };
-        let mut train_model = model.clone();
-        let mut fitter = AdamFitter::new(&mut train_model, &data, &config).expect("fitter");
-        group.bench_function(format!("epoch_10k_batch64_{label}"), |b| {
-            b.iter(|| black_box(fitter.epoch(&mut train_model, &data).expect("epoch")))
-        });
-    }
+    bench_epochs(&mut group, &model, &data);
     group.finish();
 }
 
