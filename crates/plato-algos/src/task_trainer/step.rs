@@ -4,7 +4,7 @@
 
 use nalgebra::SVector;
 use plato_dynamics::Dynamics;
-use plato_ilqg::{Cost, KlPrior, LinearGaussianPrior, Recovery, gaussian_kl};
+use plato_ilqg::{Cost, KlPrior, LinearGaussianPrior, Mpc, Recovery, gaussian_kl};
 use rand::Rng;
 
 use super::episodes::Offset;
@@ -107,23 +107,25 @@ where
         // PLATO's label came from the label solver (else from an MPC).
         let mut label_from_solver = false;
         let mut kl = None;
-        let mut solve_expert = |label_ok: &mut bool, tally: &mut Tally| -> Gauss<NU> {
-            let e = timed(&mut tally.label_s, || {
-                expert.step(dynamics, &cost, &(), 0.0, &x)
-            });
-            *label_ok = e.recovery != Some(Recovery::Nominal);
-            (&e).into()
-        };
-        match (kind, actor) {
-            (Teacher::ExpertOnly, _) => expert_g = Some(solve_expert(&mut label_ok, tally)),
-            // The coach: π_λ beside π*, the mixture acts.
-            (Teacher::FirstControlKl, Actor::Mixture) => {
+        // π*: the expert MPC on the task cost, timed as a label solve; a
+        // step that fell back to the nominal control does not label.
+        let solve_expert =
+            |expert: &mut Mpc<NX, NDX, NU>, tally: &mut Tally, label_ok: &mut bool| {
                 let e = timed(&mut tally.label_s, || {
                     expert.step(dynamics, &cost, &(), 0.0, &x)
                 });
+                *label_ok = e.recovery != Some(Recovery::Nominal);
+                e
+            };
+        match (kind, actor) {
+            (Teacher::ExpertOnly, _) => {
+                expert_g = Some((&solve_expert(expert, tally, &mut label_ok)).into())
+            }
+            // The coach: π_λ beside π*, the mixture acts.
+            (Teacher::FirstControlKl, Actor::Mixture) => {
+                let e = solve_expert(expert, tally, &mut label_ok);
                 let eg: Gauss<NU> = (&e).into();
                 expert_g = Some(eg);
-                label_ok = e.recovery != Some(Recovery::Nominal);
                 if let (true, Some(l)) = (uses_prior, learner) {
                     let closed = (first_knot && e.recovery.is_none())
                         .then(|| adaptive_first_knot(&eg, &l, alpha, lambda, dynamics))
@@ -144,11 +146,8 @@ where
             }
             // PLATO's teacher in closed form from π*'s first knot.
             (Teacher::FirstControlKl, Actor::Teacher) if first_knot && uses_prior => {
-                let e = timed(&mut tally.label_s, || {
-                    expert.step(dynamics, &cost, &(), 0.0, &x)
-                });
+                let e = solve_expert(expert, tally, &mut label_ok);
                 let eg: Gauss<NU> = (&e).into();
-                label_ok = e.recovery != Some(Recovery::Nominal);
                 expert_g = Some(eg);
                 if let Some(l) = learner {
                     let closed = if e.recovery.is_none() {
@@ -204,11 +203,7 @@ where
                                 // Its warm start is stale: solve cold.
                                 expert.reset();
                             }
-                            let e = timed(&mut tally.label_s, || {
-                                expert.step(dynamics, &cost, &(), 0.0, &x)
-                            });
-                            label_ok = e.recovery != Some(Recovery::Nominal);
-                            (&e).into()
+                            (&solve_expert(expert, tally, &mut label_ok)).into()
                         }
                     });
                     let adaptation = &config.teacher.lambda_adaptation;
@@ -222,7 +217,7 @@ where
                         *lambda_now = adaptation.update(lambda, teacher_cost, label_cost);
                     }
                 }
-                _ => expert_g = Some(solve_expert(&mut label_ok, tally)),
+                _ => expert_g = Some((&solve_expert(expert, tally, &mut label_ok)).into()),
             },
             // MPC-GPS: the per-knot KL teacher (its own MPC) acts and labels.
             (Teacher::TrajectoryKl, _) => {
