@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group};
 use nalgebra::{DMatrix, SMatrix, SVector};
-use plato_policy::{AdamFitter, Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig};
+use plato::policy::{AdamFitter, Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
