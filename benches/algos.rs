@@ -25,7 +25,8 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use plato::algos::{AdaptiveSolve, EvalConfig, Method, Trainer, TrainerConfig, evaluate_policy};
+use plato::algos::{AdaptiveSolve, Method};
+use plato::quadrotor::{EvalConfig, Trainer, TrainerConfig, evaluate_policy};
 
 fn trained(method: Method, adaptive: AdaptiveSolve) -> Trainer {
     let mut config = TrainerConfig {

@@ -71,7 +71,7 @@ fn bench_solver(c: &mut Criterion) {
     let mut solver = Ilqg::<13, 12, 4>::new(T, IlqgConfig::default()).expect("solver");
     {
         let sol = solver
-            .solve(&quad, &cost, &(), 0.0, &x0, Some(&hover))
+            .solve(Problem::without_prior(&quad, &cost), &x0, Some(&hover))
             .expect("solve");
         eprintln!(
             "cold solve: {} iterations, {} rollouts, {} Jacobian evaluations, cost {:.4} -> {:.4}, {:?}",
@@ -109,7 +109,11 @@ fn bench_solver(c: &mut Criterion) {
     c.bench_function("ilqg/cold_solve", |b| {
         b.iter(|| {
             let sol = solver
-                .solve(&quad, &cost, &(), 0.0, black_box(&x0), Some(&hover))
+                .solve(
+                    Problem::without_prior(&quad, &cost),
+                    black_box(&x0),
+                    Some(&hover),
+                )
                 .expect("solve");
             black_box(sol.stats.cost)
         })
@@ -147,12 +151,12 @@ fn bench_mpc_with(c: &mut Criterion, name: &str, iterations_per_step: usize, noi
                 if k.is_multiple_of(40) {
                     mpc.reset();
                     x = x0;
-                    let first = mpc.step(&quad, &cost, &(), 0.0, &x);
+                    let first = mpc.step(Problem::without_prior(&quad, &cost), &x);
                     x = quad.step(&x, &first.mean);
                 }
                 k += 1;
                 let t = Instant::now();
-                let step = mpc.step(&quad, &cost, &(), 0.0, black_box(&x));
+                let step = mpc.step(Problem::without_prior(&quad, &cost), black_box(&x));
                 total += t.elapsed();
                 iterations += step.stats.iterations;
                 jacobians += step.stats.jacobian_evaluations;

@@ -3,7 +3,7 @@
 //!
 //! Robotics projects that need only one piece depend on that crate directly
 //! (`plato-dynamics`, `plato-ilqg`, `plato-world`, `plato-policy`,
-//! `plato-algos`, `plato-experiments`).
+//! `plato-algos`, `plato-quadrotor`, `plato-experiments`).
 //!
 //! ```
 //! use plato::dynamics::{Dynamics, Quadrotor};
@@ -23,4 +23,5 @@ pub use plato_dynamics as dynamics;
 pub use plato_experiments as experiments;
 pub use plato_ilqg as ilqg;
 pub use plato_policy as policy;
+pub use plato_quadrotor as quadrotor;
 pub use plato_world as world;

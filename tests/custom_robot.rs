@@ -1,45 +1,28 @@
 //! The short version of `examples/custom_robot`: a robot that is not the
-//! quadrotor trains PLATO and DAgger through the public APIs only.
+//! quadrotor trains PLATO, DAgger and DART through the public APIs only.
 
 #[path = "../examples/custom_robot/robot.rs"]
 mod robot;
 
 use nalgebra::{SMatrix, SVector, Vector2};
-use plato_algos::methods::{Dagger, Plato};
-use plato_algos::{BetaSchedule, LoopConfig, Task, TaskRng, TaskTrainer, TeacherConfig};
+use plato_algos::{
+    ActionSource, BetaSchedule, Dagger, Dart, Failure, LoopConfig, Plato, StepInfo, StepObserver,
+    Task, TaskRng, TaskTrainer,
+};
 use plato_dynamics::check::{DEFAULT_ABS_FLOOR, DEFAULT_EPS, check_jacobians};
 use plato_ilqg::{Cost, StageExpansion};
 use plato_policy::{GaussianMlp, MlpConfig, TrainConfig};
 use rand::SeedableRng;
-use robot::{ForestCost, ForestSettings, ForestTask, OBS_DIM, PointMass, State};
+use robot::{ForestCost, ForestTask, OBS_DIM, PointMass, State};
 
 fn tiny_loop() -> LoopConfig<TrainConfig> {
-    let mut teacher = TeacherConfig {
-        horizon: 10,
-        ..TeacherConfig::default()
-    };
-    teacher.mpc.solver.temperature = 0.02;
-    LoopConfig {
-        iterations: 2,
-        flight_time_s: 3.0,
-        teacher,
-        sample_actions: true,
-        control_noise: 0.2,
-        fit: TrainConfig {
-            epochs: 5,
-            step_budget: 100,
-            ..TrainConfig::default()
-        },
-        diagnostics: Default::default(),
-    }
-}
-
-fn settings() -> ForestSettings {
-    ForestSettings {
-        eval_flights: 3,
-        eval_cap_s: 4.0,
-        ..ForestSettings::default()
-    }
+    let mut c = LoopConfig::<TrainConfig>::default();
+    (c.iterations, c.flight_time_s, c.control_noise) = (2, 3.0, 0.2);
+    c.teacher.horizon = 10;
+    c.teacher.mpc.solver.temperature = 0.02;
+    (c.fit.epochs, c.fit.step_budget) = (5, 100);
+    (c.evaluation.flights, c.evaluation.max_flight_time_s) = (3, 4.0);
+    c
 }
 
 fn learner() -> GaussianMlp<2> {
@@ -52,8 +35,13 @@ fn learner() -> GaussianMlp<2> {
 
 #[test]
 fn plato_and_dagger_train_the_point_mass_drone() {
-    let task = ForestTask::new(7, settings());
-    let plato = TaskTrainer::with_task(task, learner(), Plato { lambda: 3.0 }, tiny_loop(), 7);
+    let plato = TaskTrainer::new(
+        ForestTask::new(7),
+        learner(),
+        Plato { lambda: 3.0 },
+        tiny_loop(),
+        7,
+    );
     let records = plato.expect("valid setup").run(&mut ()).expect("trains");
     assert_eq!(records.len(), 2);
     for (i, r) in records.iter().enumerate() {
@@ -68,12 +56,11 @@ fn plato_and_dagger_train_the_point_mass_drone() {
     // Iteration 1 has a fitted learner: the teacher is pulled toward it.
     assert!(records[1].mean_teacher_kl > 0.0);
 
-    let task = ForestTask::new(7, settings());
     let dagger = Dagger {
         schedule: BetaSchedule::OneZero,
     };
-    let mut trainer =
-        TaskTrainer::with_task(task, learner(), dagger, tiny_loop(), 7).expect("valid setup");
+    let mut trainer = TaskTrainer::new(ForestTask::new(7), learner(), dagger, tiny_loop(), 7)
+        .expect("valid setup");
     let records = trainer.run(&mut ()).expect("trains");
     assert_eq!(records[0].learner_fraction, 0.0, "β = 1 at iteration 0");
     assert_eq!(records[1].learner_fraction, 1.0, "β = 0 afterwards");
@@ -84,25 +71,80 @@ fn plato_and_dagger_train_the_point_mass_drone() {
     );
 }
 
+/// Records, per training step, what DART executed and labelled.
+#[derive(Default)]
+struct Steps(Vec<(usize, ActionSource, Option<ActionSource>, bool)>);
+
+impl StepObserver<4, 2> for Steps {
+    fn on_step(&mut self, i: &StepInfo<'_, 4, 2>) {
+        let label_is_expert = i.label_mean.is_some() && i.label_mean == i.expert_mean;
+        self.0
+            .push((i.iteration, i.executed, i.labelled, label_is_expert));
+    }
+}
+
+#[test]
+fn dart_executes_the_noisy_expert_and_labels_the_noise_free_one() {
+    let mut trainer = TaskTrainer::new(
+        ForestTask::new(5),
+        learner(),
+        Dart::<2>::new(1.0),
+        tiny_loop(),
+        5,
+    )
+    .expect("valid setup");
+    assert!(trainer.method().noise().is_none(), "no noise before a fit");
+    let mut steps = Steps::default();
+    let records = trainer.run(&mut steps).expect("trains");
+    assert_eq!(records[1].method, "dart(scale=1)");
+    // The expert acts at every step and labels it with its noise-free mean.
+    assert_eq!(steps.0.len(), 120);
+    for (_, executed, labelled, label_is_expert) in &steps.0 {
+        assert_eq!(*executed, ActionSource::Expert);
+        assert_eq!(*labelled, Some(ActionSource::Expert));
+        assert!(label_is_expert);
+    }
+    assert!(records.iter().all(|r| r.learner_fraction == 0.0));
+    // After each fit the noise is the learner's error covariance: symmetric,
+    // positive semi-definite and not zero.
+    let noise = *trainer.method().noise().expect("fitted");
+    assert!((noise - noise.transpose()).amax() < 1e-12);
+    let eig = noise.symmetric_eigenvalues();
+    assert!(eig.iter().all(|&e| e >= -1e-12) && eig.max() > 0.0, "{eig}");
+    // A bad scale is refused with its field.
+    let err = TaskTrainer::new(
+        ForestTask::new(5),
+        learner(),
+        Dart::<2>::new(-1.0),
+        tiny_loop(),
+        5,
+    )
+    .expect_err("negative scale");
+    assert!(err.to_string().contains("Method::Dart::scale"), "{err}");
+}
+
 #[test]
 fn a_learner_of_the_wrong_size_is_refused() {
-    let task = ForestTask::new(1, settings());
     let wrong = GaussianMlp::<2>::new(OBS_DIM + 1, MlpConfig::default()).expect("valid network");
-    let err = TaskTrainer::with_task(task, wrong, Plato { lambda: 1.0 }, tiny_loop(), 1)
-        .expect_err("observation lengths differ");
+    let err = TaskTrainer::new(
+        ForestTask::new(1),
+        wrong,
+        Plato { lambda: 1.0 },
+        tiny_loop(),
+        1,
+    )
+    .expect_err("observation lengths differ");
     assert!(err.to_string().contains("observation_dim"), "{err}");
 }
 
 #[test]
 fn the_robot_jacobians_match_finite_differences() {
-    for (i, x) in [
+    let states = [
         State::new(0.0, 0.0, 2.0, 0.0),
         State::new(3.0, -1.5, 1.0, 0.7),
         State::new(10.0, 2.0, -0.5, -1.0),
-    ]
-    .iter()
-    .enumerate()
-    {
+    ];
+    for (i, x) in states.iter().enumerate() {
         let u = SVector::<f64, 2>::new(0.5 * i as f64, -1.0);
         let report = check_jacobians(&PointMass, x, &u, DEFAULT_EPS, DEFAULT_ABS_FLOOR)
             .expect("valid check");
@@ -112,7 +154,7 @@ fn the_robot_jacobians_match_finite_differences() {
 
 #[test]
 fn the_robot_cost_gradient_matches_finite_differences() {
-    let task = ForestTask::new(3, settings());
+    let task = ForestTask::new(3);
     let cost: ForestCost<'_> = task.cost(&State::zeros());
     // Points near trunks, so the hinge is active.
     let mut near = Vec::new();
@@ -131,8 +173,7 @@ fn the_robot_cost_gradient_matches_finite_differences() {
         let mut e = StageExpansion::<4, 2>::zeros();
         let l = cost.stage_expansion(0, &x, &u, &mut e);
         assert!((l - cost.stage_cost(0, &x, &u)).abs() < 1e-12);
-        let p = Vector2::new(x[0], x[1]);
-        if task.forest().clearance(&p, 2.0) < 0.6 {
+        if task.forest().clearance(&Vector2::new(x[0], x[1]), 2.0) < 0.6 {
             active += 1;
         }
         let h = 1e-6;
@@ -160,16 +201,15 @@ fn the_robot_cost_gradient_matches_finite_differences() {
 
 #[test]
 fn a_trunk_contact_is_a_crash_and_the_corridor_edge_an_envelope_exit() {
-    let task = ForestTask::new(3, settings());
+    let mut task = ForestTask::new(3);
     let mut trunk = None;
     task.forest().for_each_near(30.0, 5.0, |d| trunk = Some(*d));
     let trunk = trunk.expect("a trunk near x = 30 m");
     let inside = State::new(trunk.centre.x, trunk.centre.y, 2.0, 0.0);
-    assert_eq!(task.failure(&inside), Some(plato_algos::Failure::Crash));
+    assert_eq!(task.failure(&inside), Some(Failure::Crash));
     let out = State::new(1.0, 5.5, 2.0, 0.0);
-    assert_eq!(task.failure(&out), Some(plato_algos::Failure::LeftEnvelope));
+    assert_eq!(task.failure(&out), Some(Failure::LeftEnvelope));
     let mut rng = TaskRng::seed_from_u64(0);
-    let mut task = task;
     let x = task.respawn(&inside, &mut rng).expect("a free spot");
     assert!(x[0] >= inside[0] + 5.0 && task.failure(&x).is_none());
 }

@@ -1,24 +1,27 @@
 //! A robot that is not the quadrotor, written only against the public APIs
-//! of plato-dynamics, plato-ilqg, plato-policy and plato-algos, as an
-//! outside project would: a point-mass drone flying along +x through a
-//! 2-D forest of discs, sensing the trunks with a fan of range beams.
+//! of plato-dynamics, plato-ilqg and plato-algos, as an outside project
+//! would: a point-mass drone flying along +x through a 2-D forest of discs,
+//! sensing the trunks with a fan of range beams.
 //!
 //! * [`PointMass`]: state `[p_x, p_y, v_x, v_y]` (m, m/s), control the
 //!   acceleration `[a_x, a_y]` in m/s² (box ±4), linear drag, semi-implicit
-//!   Euler at 20 Hz; analytic Jacobians.
-//! * [`DiscForest`]: trunks (discs of radius 0.3-0.6 m) in a 10 m wide
-//!   corridor, bucketed by 1 m of x so every query looks at a few buckets.
+//!   Euler at 20 Hz; analytic Jacobians (a vector space: the default
+//!   `integrate` and `difference`).
+//! * [`DiscForest`]: trunks (discs of radius 0.3-0.6 m, 0.06 per m²) in a
+//!   10 m wide corridor, bucketed by 1 m of x.
 //! * [`ForestCost`]: fly at 2 m/s along +x near the centre line, small
 //!   controls, a squared hinge on the clearance to every trunk (analytic
-//!   gradient, Gauss–Newton Hessian).
-//! * [`ForestTask`]: the [`Task`]: observation = lateral offset, velocity
-//!   and 15 normalised ranges over ±90°; a crash is a trunk contact, leaving
-//!   the corridor is an envelope exit; respawn 5 m further on at cruise speed.
+//!   gradient, Gauss–Newton Hessian; the values come from the expansions).
+//! * [`ForestTask`]: observation = lateral offset, velocity and 15
+//!   normalised ranges over ±90°; a crash is a trunk contact, leaving the
+//!   corridor is an envelope exit; respawn 5 m further on at cruise speed.
 
 #![allow(dead_code)]
 
 use nalgebra::{SMatrix, SVector, Vector2};
-use plato_algos::{AlgoError, EvalProtocol, Failure, Task, TaskRng};
+use plato_algos::{
+    AlgoError, EvaluationFlights, Failure, Stream, Task, TaskRng, derive_seed, standard_normal,
+};
 use plato_dynamics::Dynamics;
 use plato_ilqg::{Cost, StageExpansion, TerminalExpansion};
 use rand::{Rng, SeedableRng};
@@ -46,6 +49,8 @@ pub const BEAMS: usize = 15;
 pub const MAX_RANGE: f64 = 6.0;
 /// Observation length: lateral offset, velocity (2), ranges.
 pub const OBS_DIM: usize = 3 + BEAMS;
+/// Noise on the velocity (m/s) and on each range (m) in training.
+pub const OBSERVATION_NOISE: f64 = 0.02;
 
 /// A point mass with linear drag.
 #[derive(Debug, Clone, Copy, Default)]
@@ -56,13 +61,6 @@ impl Dynamics<4, 4, 2> for PointMass {
         DT
     }
 
-    fn step(&self, x: &State, u: &Control) -> State {
-        let u = self.clamp_control(u);
-        let damp = 1.0 - DRAG * DT;
-        let v = Vector2::new(x[2], x[3]) * damp + u * DT;
-        State::new(x[0] + DT * v.x, x[1] + DT * v.y, v.x, v.y)
-    }
-
     fn step_with_jacobians(
         &self,
         x: &State,
@@ -71,28 +69,20 @@ impl Dynamics<4, 4, 2> for PointMass {
         fu: &mut SMatrix<f64, 4, 2>,
     ) -> State {
         let damp = 1.0 - DRAG * DT;
+        let clamped = self.clamp_control(u);
         fx.fill_with_identity();
         fu.fill(0.0);
-        let clamped = self.clamp_control(u);
         for i in 0..2 {
             fx[(i, 2 + i)] = DT * damp;
             fx[(2 + i, 2 + i)] = damp;
             // A saturated control does not move the state.
-            let free = (clamped[i] - u[i]).abs() == 0.0;
-            if free {
+            if clamped[i] == u[i] {
                 fu[(i, i)] = DT * DT;
                 fu[(2 + i, i)] = DT;
             }
         }
-        self.step(x, u)
-    }
-
-    fn integrate(&self, x: &State, dx: &State) -> State {
-        x + dx
-    }
-
-    fn difference(&self, x0: &State, x1: &State) -> State {
-        x1 - x0
+        let v = Vector2::new(x[2], x[3]) * damp + clamped * DT;
+        State::new(x[0] + DT * v.x, x[1] + DT * v.y, v.x, v.y)
     }
 
     fn control_lower(&self) -> Control {
@@ -104,8 +94,7 @@ impl Dynamics<4, 4, 2> for PointMass {
     }
 
     fn nominal_control(&self) -> Control {
-        // Holds the cruise speed against the drag.
-        Control::new(DRAG * CRUISE, 0.0)
+        Control::new(DRAG * CRUISE, 0.0) // holds the cruise speed against the drag
     }
 }
 
@@ -118,52 +107,41 @@ pub struct Disc {
     pub radius: f64,
 }
 
-/// Trunks along a corridor, bucketed per metre of x.
+/// Trunks along a 2 km corridor, bucketed per metre of x.
 #[derive(Debug, Clone)]
-pub struct DiscForest {
-    buckets: Vec<Vec<Disc>>,
-}
+pub struct DiscForest(Vec<Vec<Disc>>);
 
 impl DiscForest {
-    /// A forest `length_m` long with `density` trunks per m² (none in the
-    /// first 4 m), drawn from `seed`.
-    pub fn new(seed: u64, length_m: usize, density: f64) -> Self {
+    /// A forest of 0.06 trunks per m² (none in the first 4 m) from `seed`.
+    pub fn new(seed: u64) -> Self {
         let mut rng = TaskRng::seed_from_u64(seed);
-        let per_bucket = density * 2.0 * HALF_WIDTH;
-        let buckets = (0..length_m)
-            .map(|b| {
-                let mut trunks = Vec::new();
-                if b >= 4 {
-                    // Bernoulli draws that average `per_bucket` trunks.
-                    let mut expected = per_bucket;
-                    while expected > 0.0 {
-                        if rng.random::<f64>() < expected.min(1.0) {
-                            trunks.push(Disc {
-                                centre: Vector2::new(
-                                    b as f64 + rng.random::<f64>(),
-                                    (rng.random::<f64>() * 2.0 - 1.0) * HALF_WIDTH,
-                                ),
-                                radius: 0.3 + 0.3 * rng.random::<f64>(),
-                            });
-                        }
-                        expected -= 1.0;
-                    }
-                }
-                trunks
-            })
-            .collect();
-        DiscForest { buckets }
+        let mut buckets = vec![Vec::new(); 2000];
+        for (b, trunks) in buckets.iter_mut().enumerate().skip(4) {
+            // 0.6 trunks per metre of corridor.
+            if rng.random::<f64>() < 0.6 {
+                let x = b as f64 + rng.random::<f64>();
+                let y = (rng.random::<f64>() * 2.0 - 1.0) * HALF_WIDTH;
+                let radius = 0.3 + 0.3 * rng.random::<f64>();
+                trunks.push(Disc {
+                    centre: Vector2::new(x, y),
+                    radius,
+                });
+            }
+        }
+        DiscForest(buckets)
     }
 
     /// Calls `f` with every trunk whose bucket lies within `reach` m of `x`.
-    pub fn for_each_near(&self, x: f64, reach: f64, mut f: impl FnMut(&Disc)) {
-        if !x.is_finite() {
-            return;
-        }
-        let lo = (x - reach - 1.0).floor().max(0.0) as usize;
-        let hi = ((x + reach).floor().max(0.0) as usize).min(self.buckets.len().saturating_sub(1));
-        for bucket in self.buckets.get(lo..=hi).unwrap_or(&[]) {
-            bucket.iter().for_each(&mut f);
+    pub fn for_each_near(&self, x: f64, reach: f64, f: impl FnMut(&Disc)) {
+        if x.is_finite() {
+            let lo = (x - reach - 1.0).floor().max(0.0) as usize;
+            let hi = ((x + reach).floor().max(0.0) as usize).min(self.0.len() - 1);
+            self.0
+                .get(lo..=hi)
+                .unwrap_or(&[])
+                .iter()
+                .flatten()
+                .for_each(f);
         }
     }
 
@@ -184,143 +162,60 @@ impl DiscForest {
         self.for_each_near(p.x, MAX_RANGE, |d| {
             let m = p - d.centre;
             let b = m.dot(dir);
-            let c = m.norm_squared() - d.radius * d.radius;
-            let disc = b * b - c;
-            if disc >= 0.0 {
-                let t = -b - disc.sqrt();
-                if t >= 0.0 && t < best {
-                    best = t;
-                }
+            let disc = b * b - (m.norm_squared() - d.radius * d.radius);
+            let t = -b - disc.max(0.0).sqrt();
+            if disc >= 0.0 && t >= 0.0 && t < best {
+                best = t;
             }
         });
         best
     }
 }
 
-/// Weights of [`ForestCost`].
+/// The task cost on one forest: weights 1 on the velocity error, 0.05 on
+/// the lateral offset, 0.1 on the control and 400 on the squared hinge of
+/// the clearance below 0.6 m (all per unit squared).
 #[derive(Debug, Clone, Copy)]
-pub struct CostWeights {
-    /// On the velocity error, 1/(m/s)².
-    pub velocity: f64,
-    /// On the lateral offset, 1/m².
-    pub lateral: f64,
-    /// On the control, 1/(m/s²)².
-    pub control: f64,
-    /// On the squared clearance hinge, 1/m².
-    pub obstacle: f64,
-    /// Clearance below which the hinge is active (m).
-    pub safe_distance: f64,
-}
+pub struct ForestCost<'a>(pub &'a DiscForest);
 
-impl Default for CostWeights {
-    fn default() -> Self {
-        CostWeights {
-            velocity: 1.0,
-            lateral: 0.05,
-            control: 0.1,
-            obstacle: 400.0,
-            safe_distance: 0.6,
-        }
+impl Cost<4, 4, 2> for ForestCost<'_> {
+    fn stage_expansion(
+        &self,
+        _k: usize,
+        x: &State,
+        u: &Control,
+        e: &mut StageExpansion<4, 2>,
+    ) -> f64 {
+        let mut state = TerminalExpansion::zeros();
+        let l = self.terminal_expansion(x, &mut state);
+        (e.lx, e.lxx) = (state.lx, state.lxx);
+        e.lu = u * 0.1;
+        e.luu = SMatrix::identity() * 0.1;
+        e.lux = SMatrix::zeros();
+        l + 0.05 * u.norm_squared()
     }
-}
 
-/// The task cost on one forest.
-#[derive(Debug, Clone, Copy)]
-pub struct ForestCost<'a> {
-    /// The forest.
-    pub forest: &'a DiscForest,
-    /// The weights.
-    pub weights: CostWeights,
-}
-
-impl ForestCost<'_> {
-    /// State part of the cost, its gradient and Gauss–Newton Hessian.
-    fn state_terms(&self, x: &State, grad: &mut State, hess: &mut SMatrix<f64, 4, 4>) -> f64 {
-        let w = &self.weights;
+    /// The state part: velocity, lateral offset and the clearance hinge.
+    fn terminal_expansion(&self, x: &State, e: &mut TerminalExpansion<4>) -> f64 {
         let (dvx, dvy) = (x[2] - CRUISE, x[3]);
-        let mut l = 0.5 * w.velocity * (dvx * dvx + dvy * dvy) + 0.5 * w.lateral * x[1] * x[1];
-        *grad = State::new(0.0, w.lateral * x[1], w.velocity * dvx, w.velocity * dvy);
-        hess.fill(0.0);
-        hess[(1, 1)] = w.lateral;
-        hess[(2, 2)] = w.velocity;
-        hess[(3, 3)] = w.velocity;
+        let mut l = 0.5 * (dvx * dvx + dvy * dvy) + 0.025 * x[1] * x[1];
+        e.lx = State::new(0.0, 0.05 * x[1], dvx, dvy);
+        e.lxx = SMatrix::from_diagonal(&State::new(0.0, 0.05, 1.0, 1.0));
         let p = Vector2::new(x[0], x[1]);
-        self.forest.for_each_near(p.x, w.safe_distance + 1.0, |d| {
+        self.0.for_each_near(p.x, 1.6, |d| {
             let m = p - d.centre;
             let dist = m.norm();
-            let h = w.safe_distance - (dist - d.radius - ROBOT_RADIUS);
+            let h = 0.6 - (dist - d.radius - ROBOT_RADIUS);
             if h > 0.0 && dist > 1e-9 {
-                let n = m / dist;
-                l += 0.5 * w.obstacle * h * h;
-                // ∂h/∂p = −n.
-                grad[0] -= w.obstacle * h * n.x;
-                grad[1] -= w.obstacle * h * n.y;
-                hess[(0, 0)] += w.obstacle * n.x * n.x;
-                hess[(0, 1)] += w.obstacle * n.x * n.y;
-                hess[(1, 0)] += w.obstacle * n.x * n.y;
-                hess[(1, 1)] += w.obstacle * n.y * n.y;
+                let n = m / dist; // ∂h/∂p = −n
+                l += 200.0 * h * h;
+                e.lx[0] -= 400.0 * h * n.x;
+                e.lx[1] -= 400.0 * h * n.y;
+                let mut block = e.lxx.fixed_view_mut::<2, 2>(0, 0);
+                block += n * n.transpose() * 400.0;
             }
         });
         l
-    }
-}
-
-impl Cost<4, 4, 2> for ForestCost<'_> {
-    fn stage_cost(&self, _knot: usize, x: &State, u: &Control) -> f64 {
-        let mut g = State::zeros();
-        let mut h = SMatrix::zeros();
-        self.state_terms(x, &mut g, &mut h) + 0.5 * self.weights.control * u.norm_squared()
-    }
-
-    fn stage_expansion(
-        &self,
-        _knot: usize,
-        x: &State,
-        u: &Control,
-        out: &mut StageExpansion<4, 2>,
-    ) -> f64 {
-        let l = self.state_terms(x, &mut out.lx, &mut out.lxx);
-        out.lu = u * self.weights.control;
-        out.luu = SMatrix::<f64, 2, 2>::identity() * self.weights.control;
-        out.lux.fill(0.0);
-        l + 0.5 * self.weights.control * u.norm_squared()
-    }
-
-    fn terminal_cost(&self, x: &State) -> f64 {
-        let mut g = State::zeros();
-        let mut h = SMatrix::zeros();
-        self.state_terms(x, &mut g, &mut h)
-    }
-
-    fn terminal_expansion(&self, x: &State, out: &mut TerminalExpansion<4>) -> f64 {
-        self.state_terms(x, &mut out.lx, &mut out.lxx)
-    }
-}
-
-/// Noise and protocol of [`ForestTask`].
-#[derive(Debug, Clone, Copy)]
-pub struct ForestSettings {
-    /// Trunks per m².
-    pub density: f64,
-    /// Noise on each range (m) and on the velocity (m/s).
-    pub observation_noise: f64,
-    /// Evaluation flights per policy.
-    pub eval_flights: usize,
-    /// Cap of each evaluation flight (s).
-    pub eval_cap_s: f64,
-    /// The cost.
-    pub weights: CostWeights,
-}
-
-impl Default for ForestSettings {
-    fn default() -> Self {
-        ForestSettings {
-            density: 0.06,
-            observation_noise: 0.02,
-            eval_flights: 20,
-            eval_cap_s: 30.0,
-            weights: CostWeights::default(),
-        }
     }
 }
 
@@ -328,23 +223,19 @@ impl Default for ForestSettings {
 #[derive(Debug, Clone)]
 pub struct ForestTask {
     forest: DiscForest,
-    settings: ForestSettings,
     seed: u64,
-    /// Observation noise on (false for evaluation flights).
-    noisy: bool,
+    /// Observation noise (m, m/s): [`OBSERVATION_NOISE`] in training, 0 in
+    /// evaluation flights.
+    noise: f64,
 }
-
-/// Length of every forest (m): longer than any flight here.
-const FOREST_LENGTH_M: usize = 2000;
 
 impl ForestTask {
     /// The training task of run `seed`.
-    pub fn new(seed: u64, settings: ForestSettings) -> Self {
+    pub fn new(seed: u64) -> Self {
         ForestTask {
-            forest: DiscForest::new(seed, FOREST_LENGTH_M, settings.density),
-            settings,
+            forest: DiscForest::new(seed),
             seed,
-            noisy: true,
+            noise: OBSERVATION_NOISE,
         }
     }
 
@@ -355,27 +246,18 @@ impl ForestTask {
 
     /// A collision-free cruise state near `x` m along the corridor.
     fn cruise_state_near(&self, x: f64) -> Result<State, AlgoError> {
-        for k in 0..40 {
-            let px = x + 0.5 * k as f64;
-            for py in [0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0] {
-                if self.forest.clearance(&Vector2::new(px, py), 1.0) > 0.5 {
-                    return Ok(State::new(px, py, CRUISE, 0.0));
-                }
+        let spots =
+            (0..40).flat_map(|k| [0.0, 1.0, -1.0, 2.0, -2.0].map(|y| (x + 0.5 * k as f64, y)));
+        for (px, py) in spots {
+            if self.forest.clearance(&Vector2::new(px, py), 1.0) > 0.5 {
+                return Ok(State::new(px, py, CRUISE, 0.0));
             }
         }
-        Err(AlgoError::NoFreePosition {
-            x_m: x,
-            height_m: 0.0,
-            clearance_m: 0.5,
-        })
+        Err(AlgoError::component_message(
+            "custom_robot",
+            format!("no free start near x = {x} m"),
+        ))
     }
-}
-
-/// A standard normal draw (Box–Muller).
-fn normal(rng: &mut TaskRng) -> f64 {
-    let u1: f64 = rng.random::<f64>().max(1e-300);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 impl Task<4, 4, 2> for ForestTask {
@@ -395,87 +277,54 @@ impl Task<4, 4, 2> for ForestTask {
     }
 
     fn cost(&self, _x: &State) -> ForestCost<'_> {
-        ForestCost {
-            forest: &self.forest,
-            weights: self.settings.weights,
-        }
+        ForestCost(&self.forest)
     }
 
     fn observe(&self, x: &State, rng: &mut TaskRng, out: &mut [f64]) -> Result<(), AlgoError> {
-        if out.len() != OBS_DIM {
-            return Err(AlgoError::config(
-                "ForestTask::observe(out.len())",
-                out.len(),
-                OBS_DIM.to_string(),
-            ));
-        }
-        let sigma = if self.noisy {
-            self.settings.observation_noise
-        } else {
-            0.0
-        };
-        out[0] = x[1];
-        out[1] = x[2] + sigma * normal(rng);
-        out[2] = x[3] + sigma * normal(rng);
+        let noise = standard_normal::<{ 2 + BEAMS }>(rng) * self.noise;
+        out[..3].copy_from_slice(&[x[1], x[2] + noise[0], x[3] + noise[1]]);
         let p = Vector2::new(x[0], x[1]);
         for (b, o) in out[3..].iter_mut().enumerate() {
-            let angle =
-                -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * b as f64 / (BEAMS - 1) as f64;
-            let dir = Vector2::new(angle.cos(), angle.sin());
-            let range = (self.forest.ray(&p, &dir) + sigma * normal(rng)).clamp(0.0, MAX_RANGE);
-            *o = range / MAX_RANGE;
+            let angle = std::f64::consts::PI * (b as f64 / (BEAMS - 1) as f64 - 0.5);
+            let range = self.forest.ray(&p, &Vector2::new(angle.cos(), angle.sin()));
+            *o = (range + noise[2 + b]).clamp(0.0, MAX_RANGE) / MAX_RANGE;
         }
         Ok(())
     }
 
     fn failure(&self, x: &State) -> Option<Failure> {
-        if x.iter().any(|v| !v.is_finite()) {
-            return Some(Failure::Crash);
-        }
-        if self.forest.clearance(&Vector2::new(x[0], x[1]), 1.0) <= 0.0 {
+        let p = Vector2::new(x[0], x[1]);
+        if x.iter().any(|v| !v.is_finite()) || self.forest.clearance(&p, 1.0) <= 0.0 {
             return Some(Failure::Crash);
         }
         (x[1].abs() > HALF_WIDTH).then_some(Failure::LeftEnvelope)
     }
 
     fn respawn(&mut self, last: &State, _rng: &mut TaskRng) -> Result<State, AlgoError> {
-        let from = if last[0].is_finite() { last[0] } else { 0.0 };
-        self.cruise_state_near(from + 5.0)
+        self.cruise_state_near(if last[0].is_finite() {
+            last[0] + 5.0
+        } else {
+            5.0
+        })
     }
 
     fn progress_m(&self, x: &State) -> f64 {
         x[0]
     }
+}
 
-    fn proprioceptive_dim(&self) -> usize {
-        3
-    }
-
-    fn proprioceptive_jacobian(&self, _x: &State, out: &mut [f64]) {
-        out.fill(0.0);
-        // Rows: p_y, v_x, v_y; columns: the state tangent [p_x, p_y, v_x, v_y].
-        out[1] = 1.0;
-        out[4 + 2] = 1.0;
-        out[8 + 3] = 1.0;
-    }
-
-    fn evaluation_flight(
-        &self,
-        _iteration: usize,
-        flight: usize,
-    ) -> Result<(Self, u64), AlgoError> {
-        // The same fresh forests at every iteration (common random numbers).
-        let world = self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (flight as u64 + 1);
-        let mut task = ForestTask::new(world, self.settings);
-        task.noisy = false;
-        Ok((task, world.rotate_left(17)))
-    }
-
-    fn evaluation_protocol(&self) -> EvalProtocol {
-        EvalProtocol {
-            flights: self.settings.eval_flights,
-            max_flight_time_s: self.settings.eval_cap_s,
-            control_noise: 0.0,
-        }
+/// Evaluation flight `k` flies a fresh forest without observation noise,
+/// the same at every iteration (common random numbers).
+impl EvaluationFlights<4, 4, 2> for ForestTask {
+    fn evaluation_flight(&self, _iteration: usize, k: usize) -> Result<(Self, u64), AlgoError> {
+        let world = derive_seed(self.seed, Stream::EVAL_WORLD, 0, k as u64);
+        let task = ForestTask {
+            noise: 0.0,
+            ..ForestTask::new(world)
+        };
+        Ok((
+            task,
+            derive_seed(self.seed, Stream::EVAL_NOISE, 0, k as u64),
+        ))
     }
 }

@@ -1,46 +1,45 @@
-//! Opt-in measurements that explain how a method learns (off by default;
-//! they cost extra MPC solves and flights and change no other record field).
-//!
-//! With [`DiagnosticsConfig::every_steps`] `= k > 0`, every `k`-th training
-//! step is compared with a *reference* KL-free solve run to convergence (up
-//! to [`DiagnosticsConfig::reference_iterations`] iLQG iterations), and the
-//! learner `π_θ` of the iteration (the one the teacher was pulled toward,
-//! before the iteration's fit) is flown alone for
-//! [`DiagnosticsConfig::own_flights`] flights, sampling its own states the
-//! same way. All gaps are Euclidean distances between mean motor-speed
-//! vectors, in rad/s:
-//!
-//! * **label gap**: the label's mean against the reference solve warm-started
-//!   from the label's own plan (same local optimum): how far the one-iteration
-//!   label is from a converged `π*`;
-//! * **teacher gap**: the executed controller's mean against that reference
-//!   (PLATO: how far `π_λ` was pulled from `π*`);
-//! * **learner gap on teacher states** and **on its own states**: `μ_θ(o)`
-//!   against a cold reference solve (from the hover control, so both use the
-//!   same kind of reference) on training states and on the learner's own
-//!   flights. A learner that imitates well where the teacher flies but badly
-//!   where it flies itself is suffering the distribution shift that DAgger
-//!   removes by flying the learner;
-//! * **label against the expert MPC** (PLATO with
-//!   [`label_from_teacher_plan`](crate::TeacherConfig::label_from_teacher_plan)):
-//!   the label solved from the teacher's plan against a shadow expert MPC
-//!   that keeps its own receding-horizon warm start (stepped at every such
-//!   step, not executed). The label gap above is measured within the label's
-//!   own local optimum; this one shows when the teacher's plan led the label
-//!   into another one (e.g. the other side of a tree, the learner's choice).
+//! Opt-in learning diagnostics ([`DiagnosticsConfig`]).
 
 use nalgebra::SVector;
 use plato_dynamics::Dynamics;
-use plato_ilqg::{Cost, Ilqg, IlqgConfig, Mpc, MpcConfig};
-use plato_policy::Policy;
+use plato_ilqg::{Cost, Ilqg, IlqgConfig, Mpc, MpcConfig, Problem};
+use plato_policy::{GaussianAction, Policy};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{AlgoError, check_usize};
-use crate::policy_flight::fly_policy;
-use crate::task::Task;
-use crate::teacher::{Gauss, precision_of};
+use crate::evaluation::{EvaluationFlights, fly_policy};
+use crate::teacher::precision_of;
 
-/// What to measure (see the [module docs](self)).
+/// Opt-in measurements that explain how a method learns (off by default;
+/// they cost extra MPC solves and flights and change no other record field).
+///
+/// With [`DiagnosticsConfig::every_steps`] `= k > 0`, every `k`-th training
+/// step is compared with a *reference* KL-free solve run to convergence (up
+/// to [`DiagnosticsConfig::reference_iterations`] iLQG iterations), and the
+/// learner `π_θ` of the iteration (the one the teacher was pulled toward,
+/// before the iteration's fit) is flown alone for
+/// [`DiagnosticsConfig::own_flights`] flights, sampling its own states the
+/// same way. All gaps are Euclidean distances between mean motor-speed
+/// vectors, in control units:
+///
+/// * **label gap**: the label's mean against the reference solve warm-started
+///   from the label's own plan (same local optimum): how far the one-iteration
+///   label is from a converged `π*`;
+/// * **teacher gap**: the executed controller's mean against that reference
+///   (PLATO: how far `π_λ` was pulled from `π*`);
+/// * **learner gap on teacher states** and **on its own states**: `μ_θ(o)`
+///   against a cold reference solve (from the hover control, so both use the
+///   same kind of reference) on training states and on the learner's own
+///   flights. A learner that imitates well where the teacher flies but badly
+///   where it flies itself is suffering the distribution shift that DAgger
+///   removes by flying the learner;
+/// * **label against the expert MPC** (PLATO with
+///   [`label_from_teacher_plan`](crate::TeacherConfig::label_from_teacher_plan)):
+///   the label solved from the teacher's plan against a shadow expert MPC
+///   that keeps its own receding-horizon warm start (stepped at every such
+///   step, not executed). The label gap above is measured within the label's
+///   own local optimum; this one shows when the teacher's plan led the label
+///   into another one (e.g. the other side of a tree, the learner's choice).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
@@ -102,7 +101,7 @@ impl DiagnosticsConfig {
     }
 }
 
-/// The diagnostics of one iteration (see the [module docs](self)); present
+/// The diagnostics of one iteration (see [`DiagnosticsConfig`]); present
 /// in an [`IterationRecord`](crate::IterationRecord) only when enabled.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -112,29 +111,34 @@ pub struct DiagnosticsReport {
     /// Share of the label-gap reference solves that met a convergence
     /// criterion.
     pub reference_converged: f64,
-    /// Mean label gap (label mean against the converged reference), rad/s.
-    pub label_gap_rad_s: f64,
+    /// Mean label gap (label mean against the converged reference), control units.
+    #[serde(alias = "label_gap_rad_s")]
+    pub label_gap: f64,
     /// Mean gap of the executed controller's mean to the converged
-    /// reference, rad/s.
-    pub teacher_gap_rad_s: f64,
+    /// reference, control units.
+    #[serde(alias = "teacher_gap_rad_s")]
+    pub teacher_gap: f64,
     /// Training steps at which the (fitted) learner was measured.
     pub learner_samples_teacher_states: usize,
-    /// Mean learner gap on the training (teacher-flown) states, rad/s.
-    pub learner_gap_teacher_states_rad_s: f64,
+    /// Mean learner gap on the training (teacher-flown) states, control units.
+    #[serde(alias = "learner_gap_teacher_states_rad_s")]
+    pub learner_gap_teacher_states: f64,
     /// States of the learner's own flights measured.
     pub learner_samples_own_states: usize,
-    /// Mean learner gap on its own states, rad/s.
-    pub learner_gap_own_states_rad_s: f64,
+    /// Mean learner gap on its own states, control units.
+    #[serde(alias = "learner_gap_own_states_rad_s")]
+    pub learner_gap_own_states: f64,
     /// Mean flight time of the learner's own flights, s.
     pub own_flight_time_s: f64,
     /// Measured steps whose label came from the teacher's plan.
     pub label_vs_expert_samples: usize,
-    /// Mean gap of those labels to the shadow expert MPC's mean, rad/s.
-    pub label_vs_expert_mpc_rad_s: f64,
+    /// Mean gap of those labels to the shadow expert MPC's mean, control units.
+    #[serde(alias = "label_vs_expert_mpc_rad_s")]
+    pub label_vs_expert_mpc: f64,
     /// Mean share of the teacher's pull that those labels keep: with `e`
     /// the shadow expert's mean, `t` the teacher's and `l` the label's,
     /// `(l − e)·(t − e) / |t − e|²` (0: the label is the expert's, 1: it is
-    /// the teacher's), over steps where `|t − e| > 1` rad/s.
+    /// the teacher's), over steps where `|t − e| > 1` control units.
     pub label_pull_share: f64,
     /// Steps entering `label_pull_share`.
     pub label_pull_samples: usize,
@@ -171,18 +175,18 @@ impl DiagnosticsTally {
         DiagnosticsReport {
             samples: self.samples,
             reference_converged: mean(self.converged as f64, self.samples),
-            label_gap_rad_s: mean(self.label_gap, self.samples),
-            teacher_gap_rad_s: mean(self.teacher_gap, self.samples),
+            label_gap: mean(self.label_gap, self.samples),
+            teacher_gap: mean(self.teacher_gap, self.samples),
             learner_samples_teacher_states: self.learner_teacher_samples,
-            learner_gap_teacher_states_rad_s: mean(
+            learner_gap_teacher_states: mean(
                 self.learner_teacher_gap,
                 self.learner_teacher_samples,
             ),
             learner_samples_own_states: self.learner_own_samples,
-            learner_gap_own_states_rad_s: mean(self.learner_own_gap, self.learner_own_samples),
+            learner_gap_own_states: mean(self.learner_own_gap, self.learner_own_samples),
             own_flight_time_s: mean(self.own_flight_time_s, self.own_flights),
             label_vs_expert_samples: self.label_vs_expert_samples,
-            label_vs_expert_mpc_rad_s: mean(self.label_vs_expert_gap, self.label_vs_expert_samples),
+            label_vs_expert_mpc: mean(self.label_vs_expert_gap, self.label_vs_expert_samples),
             label_pull_share: mean(self.label_pull_share, self.label_pull_samples),
             label_pull_samples: self.label_pull_samples,
             label_precision_ratio: mean(self.label_precision_ratio, self.label_precision_samples),
@@ -237,13 +241,13 @@ impl<const NX: usize, const NDX: usize, const NU: usize> DiagnosticsState<NX, ND
         cost: &C,
         x: &SVector<f64, NX>,
         step: usize,
-        label: &Gauss<NU>,
+        label: &GaussianAction<NU>,
         teacher_mean: &SVector<f64, NU>,
     ) where
         D: Dynamics<NX, NDX, NU>,
         C: Cost<NX, NDX, NU>,
     {
-        let shadow = self.shadow.step(quad, cost, &(), 0.0, x);
+        let shadow = self.shadow.step(Problem::without_prior(quad, cost), x);
         let (expert, label_mean) = (shadow.mean, &label.mean);
         if !(self.samples_step(step) && expert.iter().all(|v| v.is_finite())) {
             return;
@@ -292,7 +296,10 @@ impl<const NX: usize, const NDX: usize, const NU: usize> DiagnosticsState<NX, ND
         C: Cost<NX, NDX, NU>,
     {
         let initial = warm.then_some(&self.plan[..]);
-        let sol = self.solver.solve(quad, cost, &(), 0.0, x, initial).ok()?;
+        let sol = self
+            .solver
+            .solve(Problem::without_prior(quad, cost), x, initial)
+            .ok()?;
         let u = sol.controls[0];
         u.iter()
             .all(|v| v.is_finite())
@@ -349,7 +356,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> DiagnosticsState<NX, ND
         control_noise: f64,
     ) -> Result<(), AlgoError>
     where
-        T: Task<NX, NDX, NU>,
+        T: EvaluationFlights<NX, NDX, NU>,
         P: Policy<NU> + ?Sized,
     {
         for k in 0..self.config.own_flights {

@@ -15,16 +15,18 @@ pub struct Message(pub String);
 /// Everything that can go wrong in `plato-algos`.
 ///
 /// Configuration errors name the offending field (with its path, e.g.
-/// `"TrainerConfig::flight_time_s"`) and the allowed range, so that a mistake
+/// `"LoopConfig::flight_time_s"`) and the allowed range, so that a mistake
 /// in an experiment file can be fixed from the message alone. No public
-/// function of this crate panics on bad input.
+/// function of this crate panics on bad input. The errors of the component
+/// crates convert with `?` (into [`AlgoError::Component`]); a user's task
+/// or learner reports its own with [`AlgoError::component`].
 #[derive(Debug, Clone, Error)]
 #[non_exhaustive]
 pub enum AlgoError {
     /// A configuration value is outside its allowed range.
     #[error("invalid {field} = {value}: expected {expected}")]
     InvalidConfig {
-        /// Path of the field, e.g. `"TaskCostConfig::d_safe_m"`.
+        /// Path of the field, e.g. `"LoopConfig::iterations"`.
         field: String,
         /// The rejected value, formatted (a component's error message when
         /// that component rejected it).
@@ -43,18 +45,6 @@ pub enum AlgoError {
         /// Its error.
         #[source]
         source: SourceError,
-    },
-    /// The world could not provide a collision-free start or reset position.
-    #[error(
-        "no free position found near x = {x_m} m (height {height_m} m, clearance {clearance_m} m)"
-    )]
-    NoFreePosition {
-        /// Along-track coordinate that was searched, in metres.
-        x_m: f64,
-        /// Requested height, in metres.
-        height_m: f64,
-        /// Requested clearance, in metres.
-        clearance_m: f64,
     },
 }
 
@@ -108,8 +98,18 @@ impl AlgoError {
     }
 }
 
-/// Checks that a float field is finite and satisfies `ok`.
-pub(crate) fn check_f64(
+/// Checks that a float configuration field is finite and satisfies `ok`.
+///
+/// # Errors
+/// [`AlgoError::InvalidConfig`] naming `field`, its value and `expected`.
+///
+/// ```
+/// use plato_algos::check_f64;
+/// assert!(check_f64("MyTask::width_m", 2.0, |v| v > 0.0, "a width > 0 m").is_ok());
+/// let e = check_f64("MyTask::width_m", -1.0, |v| v > 0.0, "a width > 0 m").unwrap_err();
+/// assert!(e.to_string().contains("MyTask::width_m"));
+/// ```
+pub fn check_f64(
     field: &str,
     value: f64,
     ok: impl Fn(f64) -> bool,
@@ -122,13 +122,11 @@ pub(crate) fn check_f64(
     }
 }
 
-/// Checks that an integer field lies in `lo..=hi`.
-pub(crate) fn check_usize(
-    field: &str,
-    value: usize,
-    lo: usize,
-    hi: usize,
-) -> Result<(), AlgoError> {
+/// Checks that an integer configuration field lies in `lo..=hi`.
+///
+/// # Errors
+/// [`AlgoError::InvalidConfig`] naming `field`, its value and the range.
+pub fn check_usize(field: &str, value: usize, lo: usize, hi: usize) -> Result<(), AlgoError> {
     if (lo..=hi).contains(&value) {
         Ok(())
     } else {
@@ -137,5 +135,23 @@ pub(crate) fn check_usize(
             value,
             format!("an integer in {lo}..={hi}"),
         ))
+    }
+}
+
+impl From<plato_policy::PolicyError> for AlgoError {
+    fn from(e: plato_policy::PolicyError) -> Self {
+        AlgoError::component("plato-policy", e)
+    }
+}
+
+impl From<plato_ilqg::IlqgError> for AlgoError {
+    fn from(e: plato_ilqg::IlqgError) -> Self {
+        AlgoError::component("plato-ilqg", e)
+    }
+}
+
+impl From<plato_dynamics::DynamicsError> for AlgoError {
+    fn from(e: plato_dynamics::DynamicsError) -> Self {
+        AlgoError::component("plato-dynamics", e)
     }
 }

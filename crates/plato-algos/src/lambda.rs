@@ -1,36 +1,10 @@
-//! Online adaptation of PLATO's KL weight `λ`: the paper's rule for
-//! choosing `λ` ("raise it until the teacher's task cost starts to rise"),
-//! applied during training instead of once over tuning runs.
-//!
-//! A relative task-cost rise `r` says what following the learner costs. With
-//! a tolerated rise `δ` the weight moves in log space,
-//!
-//! ```text
-//! log λ ← clamp(log λ + η · clamp((δ − r) / δ, −1, 1), log λ_min, log λ_max)
-//! ```
-//!
-//! so `λ` grows while the learner's pull is cheap (the learner has earned
-//! trust: the teacher then flies more like the learner, as DAgger does) and
-//! shrinks where it is expensive. The method's own `λ` is the starting
-//! value. Two signals ([`RiseSignal`]):
-//!
-//! * [`RiseSignal::Executed`] (default): after each iteration, the mean task
-//!   cost per step of the executed training flight against that of
-//!   iteration 0 (the expert's own flight, before any learner exists):
-//!   exactly the quantity of the paper's rule, one update per iteration.
-//! * [`RiseSignal::Plan`]: at every control step, the teacher plan's task
-//!   cost `J(π_λ)` against the label plan's `J(π*)` from the same state,
-//!   `r = (J(π_λ) − J(π*)) / max(J(π*), 1)`. Measured on tuning seeds this
-//!   signal is weak (the KL term bends only the first control, the rest of
-//!   the plan re-optimises, so `r` stays small) and `λ` runs to its maximum:
-//!   the teacher then flies like DAgger 1-0 and crashes as often (see
-//!   docs/RESULTS.md). Kept for that comparison.
+//! Online adaptation of PLATO's KL weight ([`LambdaAdaptation`]).
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{AlgoError, check_f64};
 
-/// Which task-cost rise drives the adaptation (see the [module docs](self)).
+/// Which task-cost rise drives the adaptation (see [`LambdaAdaptation`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RiseSignal {
@@ -43,7 +17,35 @@ pub enum RiseSignal {
     Plan,
 }
 
-/// Settings of the online `λ` adaptation (off by default).
+/// Online adaptation of PLATO's KL weight `λ`: the paper's rule for
+/// choosing `λ` ("raise it until the teacher's task cost starts to rise"),
+/// applied during training instead of once over tuning runs.
+///
+/// A relative task-cost rise `r` says what following the learner costs. With
+/// a tolerated rise `δ` the weight moves in log space,
+///
+/// ```text
+/// log λ ← clamp(log λ + η · clamp((δ − r) / δ, −1, 1), log λ_min, log λ_max)
+/// ```
+///
+/// so `λ` grows while the learner's pull is cheap (the learner has earned
+/// trust: the teacher then flies more like the learner, as DAgger does) and
+/// shrinks where it is expensive. The method's own `λ` is the starting
+/// value. Two signals ([`RiseSignal`]):
+///
+/// * [`RiseSignal::Executed`] (default): after each iteration, the mean task
+///   cost per step of the executed training flight against that of
+///   iteration 0 (the expert's own flight, before any learner exists):
+///   exactly the quantity of the paper's rule, one update per iteration.
+/// * [`RiseSignal::Plan`]: at every control step, the teacher plan's task
+///   cost `J(π_λ)` against the label plan's `J(π*)` from the same state,
+///   `r = (J(π_λ) − J(π*)) / max(J(π*), 1)`. Measured on tuning seeds this
+///   signal is weak (the KL term bends only the first control, the rest of
+///   the plan re-optimises, so `r` stays small) and `λ` runs to its maximum:
+///   the teacher then flies like DAgger 1-0 and crashes as often (see
+///   docs/RESULTS.md). Kept for that comparison.
+///
+/// These are its settings (off by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
@@ -135,5 +137,72 @@ impl LambdaAdaptation {
         let rise = (cost - reference) / reference.max(1.0);
         let step = self.rate * ((self.cost_rise - rise) / self.cost_rise).clamp(-1.0, 1.0);
         (lambda.max(self.lambda_min) * step.exp()).clamp(self.lambda_min, self.lambda_max)
+    }
+}
+
+/// The KL weight of a run's method as training goes on: the method's own
+/// `λ`, moved by [`LambdaAdaptation`] when it is enabled and the method
+/// adapts (every update of `λ` is made here).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AdaptiveLambda {
+    config: LambdaAdaptation,
+    adapts: bool,
+    lambda: f64,
+    /// Mean task cost per step of iteration 0's flight (the reference of
+    /// [`RiseSignal::Executed`]).
+    reference: Option<f64>,
+}
+
+impl AdaptiveLambda {
+    /// Starts at the method's `lambda`; `adapts` is whether the method
+    /// follows `config`.
+    pub(crate) fn new(config: LambdaAdaptation, adapts: bool, lambda: f64) -> Self {
+        Self {
+            config,
+            adapts,
+            lambda,
+            reference: None,
+        }
+    }
+
+    /// The weight in force (the method's own if it does not adapt).
+    pub(crate) fn current(&self, method_lambda: f64) -> f64 {
+        if self.adapts {
+            self.lambda
+        } else {
+            method_lambda
+        }
+    }
+
+    fn follows(&self, signal: RiseSignal) -> bool {
+        self.adapts && self.config.enabled() && self.config.signal == signal
+    }
+
+    /// [`RiseSignal::Plan`]: after a step solved with weight `lambda`, whose
+    /// teacher plan had task cost `teacher_cost` and whose label plan
+    /// `label_cost`.
+    pub(crate) fn after_step(&mut self, lambda: f64, teacher_cost: f64, label_cost: f64) {
+        if self.follows(RiseSignal::Plan) {
+            self.lambda = self.config.update(lambda, teacher_cost, label_cost);
+        }
+    }
+
+    /// Whether [`after_step`](Self::after_step) needs the plans' costs.
+    pub(crate) fn wants_plan_costs(&self) -> bool {
+        self.follows(RiseSignal::Plan)
+    }
+
+    /// [`RiseSignal::Executed`]: after iteration `iteration` whose executed
+    /// flight had mean task cost `cost` per step (iteration 0 sets the
+    /// reference).
+    pub(crate) fn after_iteration(&mut self, iteration: usize, cost: f64) {
+        if !self.follows(RiseSignal::Executed) {
+            return;
+        }
+        match self.reference {
+            None if iteration == 0 => self.reference = Some(cost),
+            Some(reference) => self.lambda = self.config.update(self.lambda, cost, reference),
+            None => {}
+        }
     }
 }

@@ -2,7 +2,8 @@
 //! trait (act as a Gaussian, fit on the weighted dataset with a warm
 //! start), implemented by plato-policy's [`GaussianMlp`].
 
-use plato_policy::{Dataset, GaussianAction, GaussianMlp, Policy, PolicyError, TrainConfig};
+use nalgebra::DMatrix;
+use plato_policy::{Dataset, GaussianAction, GaussianMlp, Policy, TrainConfig};
 
 use crate::error::AlgoError;
 
@@ -30,10 +31,10 @@ pub trait Learner<const NU: usize>: Policy<NU> {
         seed: u64,
     ) -> Result<f64, AlgoError>;
 
-    /// The mean `μ_θ(o)` and its Jacobian `∂μ_θ/∂o`, written column-major
-    /// into `jacobian` (`NU × observation_dim`: entry `(r, j)` at
-    /// `j · NU + r`), for MPC-GPS's linearised learner. Default: an error
-    /// (then MPC-GPS cannot train this learner).
+    /// The mean `μ_θ(o)` and its Jacobian `∂μ_θ/∂o`, written into
+    /// `jacobian` (an `NU × observation_dim` matrix), for MPC-GPS's
+    /// linearised learner. Default: an error (then MPC-GPS cannot train
+    /// this learner).
     ///
     /// # Errors
     /// If the learner has no Jacobian, or `observation`/`jacobian` have the
@@ -41,7 +42,7 @@ pub trait Learner<const NU: usize>: Policy<NU> {
     fn mean_jacobian(
         &self,
         observation: &[f64],
-        jacobian: &mut [f64],
+        jacobian: &mut DMatrix<f64>,
     ) -> Result<GaussianAction<NU>, AlgoError> {
         let _ = (observation, jacobian);
         Err(AlgoError::config(
@@ -65,21 +66,22 @@ impl<const NU: usize> Learner<NU> for GaussianMlp<NU> {
             seed,
             ..config.clone()
         };
-        let report = GaussianMlp::fit(self, data, &config).map_err(policy_error)?;
+        let report = GaussianMlp::fit(self, data, &config)?;
         Ok(report.final_loss)
     }
 
     fn mean_jacobian(
         &self,
         observation: &[f64],
-        jacobian: &mut [f64],
+        jacobian: &mut DMatrix<f64>,
     ) -> Result<GaussianAction<NU>, AlgoError> {
-        self.mean_jacobian_to_slice(observation, jacobian)
-            .map_err(policy_error)
+        if jacobian.shape() != (NU, observation.len()) {
+            return Err(AlgoError::config(
+                "Learner::mean_jacobian::jacobian",
+                format!("{}x{}", jacobian.nrows(), jacobian.ncols()),
+                format!("a {NU}x{} matrix", observation.len()),
+            ));
+        }
+        Ok(self.mean_jacobian_to_slice(observation, jacobian.as_mut_slice())?)
     }
-}
-
-/// Wraps a plato-policy error.
-pub(crate) fn policy_error(e: PolicyError) -> AlgoError {
-    AlgoError::component("plato-policy", e)
 }

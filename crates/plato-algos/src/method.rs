@@ -1,14 +1,18 @@
-//! The training methods: who acts and who labels.
+//! The paper's methods as one serde enum ([`Method`]), the form experiment
+//! files and records name them by.
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::AlgoError;
-use crate::methods::{self, Actor, Teacher, TrainingMethod};
-use crate::schedule::BetaSchedule;
+use plato_policy::{Dataset, Policy};
 
-/// Largest accepted KL weight `λ` (beyond it the teacher is numerically the
-/// learner; use DAgger with [`BetaSchedule::OneZero`] for `λ → ∞`).
-pub const MAX_LAMBDA: f64 = 1e9;
+use crate::dart::Dart;
+use crate::error::AlgoError;
+use crate::methods;
+use crate::schedule::BetaSchedule;
+use crate::seeds::TaskRng;
+use crate::training_method::{
+    ActionSource, Actor, Choice, Controllers, StepContext, Teacher, TrainingMethod,
+};
 
 /// A teacher/supervisor pair (the paper's Table I plus MPC-GPS).
 ///
@@ -20,6 +24,7 @@ pub const MAX_LAMBDA: f64 = 1e9;
 /// | [`Plato`](Method::Plato) | `u ~ π_λ` | `π*` |
 /// | [`MpcGps`](Method::MpcGps) | `u ~ π_λ^GPS` (episodic, deterministic resets) | `π_λ^GPS` |
 /// | [`PlatoEpisodic`](Method::PlatoEpisodic) | `u ~ π_λ` (MPC-GPS's episodes and resets) | `π*` |
+/// | [`Dart`](Method::Dart) (not in the paper) | `u ~ N(μ*, Σ_DART)` | `π*` |
 ///
 /// * `π*` is the MPC (max-entropy iLQG) controller for the task cost alone,
 ///   solved from the true state `x_t`.
@@ -29,7 +34,7 @@ pub const MAX_LAMBDA: f64 = 1e9;
 /// * `π_θ` is the learned Gaussian MLP evaluated at the (noisy) observation.
 /// * `π_λ^GPS` is MPC with a KL term at every knot of the horizon towards the
 ///   policy linearised around the previous rollout of the same start state
-///   (see [`Trainer`](crate::Trainer) for the exact construction).
+///   (see [`TaskTrainer`](crate::TaskTrainer) for the exact construction).
 ///
 /// DAgger mixes *per control step*: at every step an independent
 /// `Bernoulli(β_i)` draw decides whether the expert's or the learner's sample
@@ -43,6 +48,12 @@ pub const MAX_LAMBDA: f64 = 1e9;
 /// and [`MpcGps`](Method::MpcGps) are dropped (the unfitted learner is taken as
 /// infinitely broad), so the first iteration of every method is supervised
 /// learning with `π*` (all β schedules start at 1).
+///
+/// In an experiment file (TOML) a method is a table with its `kind` and
+/// parameters: `{ kind = "plato", lambda = 10.0 }`, `{ kind = "dagger",
+/// schedule = "one_zero" }`, `{ kind = "coaching", schedule =
+/// "linear_half", lambda = 10.0 }`, `{ kind = "mpc_gps", lambda = 10.0,
+/// conditions = 4 }`, `{ kind = "supervised" }`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Method {
@@ -55,7 +66,8 @@ pub enum Method {
     },
     /// DAgger with coaching (He et al. 2012): execute the per-step mixture
     /// `β_i π* + (1 − β_i) π_θ`, label the coach `π_λ` (PLATO's adaptive
-    /// teacher, as in the paper's experiments).
+    /// teacher, as in the paper's experiments). Its `kind` is `"coaching"`.
+    #[serde(rename = "coaching", alias = "dagger_coaching")]
     DaggerCoaching {
         /// Mixing schedule.
         schedule: BetaSchedule,
@@ -90,35 +102,41 @@ pub enum Method {
         /// Number of fixed start states (episodes per iteration), in `1..=64`.
         conditions: usize,
     },
-}
-
-/// Which controller produced an action (executed or label).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ActionSource {
-    /// The MPC expert `π*` (task cost only).
-    Expert,
-    /// The adaptive MPC teacher `π_λ` (task cost plus KL towards the learner);
-    /// for MPC-GPS, its per-knot variant.
-    Adaptive,
-    /// The learned policy `π_θ`.
-    Learner,
+    /// DART (Laskey et al. 2017), not in the paper: the expert acts with
+    /// injected noise matched to the learner's error, the noise-free expert
+    /// labels (see [`Dart`]).
+    Dart {
+        /// Multiplier of the learner's error covariance, in `[0, 1e6]`.
+        scale: f64,
+    },
 }
 
 impl Method {
-    /// Calls `f` with the method's unit (its row of Table I, [`crate::methods`]).
-    pub fn with_unit<R>(&self, f: impl FnOnce(&dyn TrainingMethod) -> R) -> R {
+    /// Calls `f` with the method's unit (its row of Table I: [`Supervised`](crate::Supervised),
+    /// [`Dagger`](crate::Dagger), [`Coaching`](crate::Coaching), [`Plato`](crate::Plato),
+    /// [`MpcGps`](crate::MpcGps), [`PlatoEpisodic`](crate::PlatoEpisodic); or [`Dart`]).
+    pub fn with_unit<const NU: usize, R>(&self, f: impl FnOnce(&dyn TrainingMethod<NU>) -> R) -> R {
+        f(self.unit::<NU>().as_ref())
+    }
+
+    /// The method's unit, to train with ([`TaskTrainer`](crate::TaskTrainer)
+    /// takes it as its method): a fresh one, so a stateful unit
+    /// ([`Dart`]) starts from scratch.
+    pub fn unit<const NU: usize>(&self) -> MethodUnit<NU> {
         match *self {
-            Method::Supervised => f(&methods::Supervised),
-            Method::Dagger { schedule } => f(&methods::Dagger { schedule }),
+            Method::Supervised => Box::new(methods::Supervised),
+            Method::Dagger { schedule } => Box::new(methods::Dagger { schedule }),
             Method::DaggerCoaching { schedule, lambda } => {
-                f(&methods::Coaching { schedule, lambda })
+                Box::new(methods::Coaching { schedule, lambda })
             }
-            Method::Plato { lambda } => f(&methods::Plato { lambda }),
-            Method::MpcGps { lambda, conditions } => f(&methods::MpcGps { lambda, conditions }),
+            Method::Plato { lambda } => Box::new(methods::Plato { lambda }),
+            Method::MpcGps { lambda, conditions } => {
+                Box::new(methods::MpcGps { lambda, conditions })
+            }
             Method::PlatoEpisodic { lambda, conditions } => {
-                f(&methods::PlatoEpisodic { lambda, conditions })
+                Box::new(methods::PlatoEpisodic { lambda, conditions })
             }
+            Method::Dart { scale } => Box::new(Dart::<NU>::new(scale)),
         }
     }
 
@@ -126,12 +144,12 @@ impl Method {
     /// `"dagger(one_zero)"`, `"coaching(linear_half,lambda=1)"`,
     /// `"mpc_gps(lambda=1,conditions=4)"`, `"supervised"`.
     pub fn name(&self) -> String {
-        self.with_unit(|m| m.name())
+        self.with_unit::<1, _>(|m| m.name())
     }
 
     /// The KL weight `λ` of the adaptive teacher (0 for methods without one).
     pub fn lambda(&self) -> f64 {
-        self.with_unit(|m| m.lambda())
+        self.with_unit::<1, _>(|m| m.lambda())
     }
 
     /// Mixing weight `β_i` of iteration `iteration` of `iterations`: the
@@ -141,7 +159,7 @@ impl Method {
     /// 0 for [`Plato`](Method::Plato) with `λ > 0` and
     /// [`MpcGps`](Method::MpcGps), which execute `π_λ` instead.
     pub fn beta(&self, iteration: usize, iterations: usize) -> f64 {
-        self.with_unit(|m| m.beta(iteration, iterations))
+        self.with_unit::<1, _>(|m| m.beta(iteration, iterations))
     }
 
     /// Whether training is episodic with deterministic resets (MPC-GPS and
@@ -152,12 +170,12 @@ impl Method {
 
     /// The fixed start conditions of an episodic method.
     pub fn conditions(&self) -> Option<usize> {
-        self.with_unit(|m| m.conditions())
+        self.with_unit::<1, _>(|m| m.conditions())
     }
 
     /// Which controller labels the dataset.
     pub fn label_source(&self) -> ActionSource {
-        self.with_unit(|m| m.label())
+        self.with_unit::<1, _>(|m| m.label())
     }
 
     /// Checks the parameters.
@@ -165,38 +183,55 @@ impl Method {
     /// # Errors
     /// [`AlgoError::InvalidConfig`] naming the field (`"Method::Plato::lambda"`, …).
     pub fn validate(&self) -> Result<(), AlgoError> {
-        self.with_unit(|m| m.validate())
+        self.with_unit::<1, _>(|m| m.validate())
     }
 }
 
-/// The configuration enum is a method too: it delegates to its unit.
-impl TrainingMethod for Method {
+/// A method's unit as the trainer owns it (the unit may keep state across
+/// iterations, e.g. [`Dart`]'s noise).
+pub type MethodUnit<const NU: usize> = Box<dyn TrainingMethod<NU> + Send>;
+
+impl<const NU: usize> TrainingMethod<NU> for MethodUnit<NU> {
     fn name(&self) -> String {
-        Method::name(self)
+        (**self).name()
     }
     fn teacher(&self) -> Teacher {
-        self.with_unit(|m| m.teacher())
+        (**self).teacher()
     }
     fn lambda(&self) -> f64 {
-        Method::lambda(self)
-    }
-    fn actor(&self) -> Actor {
-        self.with_unit(|m| m.actor())
-    }
-    fn beta(&self, iteration: usize, iterations: usize) -> f64 {
-        Method::beta(self, iteration, iterations)
-    }
-    fn label(&self) -> ActionSource {
-        self.label_source()
-    }
-    fn conditions(&self) -> Option<usize> {
-        Method::conditions(self)
+        (**self).lambda()
     }
     fn adapts_lambda(&self) -> bool {
-        self.with_unit(|m| m.adapts_lambda())
+        (**self).adapts_lambda()
+    }
+    fn actor(&self) -> Actor {
+        (**self).actor()
+    }
+    fn beta(&self, iteration: usize, iterations: usize) -> f64 {
+        (**self).beta(iteration, iterations)
+    }
+    fn label(&self) -> ActionSource {
+        (**self).label()
+    }
+    fn queries_learner(&self) -> bool {
+        (**self).queries_learner()
+    }
+    fn choose(
+        &self,
+        step: &StepContext,
+        controllers: &Controllers<NU>,
+        rng: &mut TaskRng,
+    ) -> Result<Choice<NU>, AlgoError> {
+        (**self).choose(step, controllers, rng)
+    }
+    fn after_fit(&mut self, learner: &dyn Policy<NU>, data: &Dataset<NU>) -> Result<(), AlgoError> {
+        (**self).after_fit(learner, data)
+    }
+    fn conditions(&self) -> Option<usize> {
+        (**self).conditions()
     }
     fn validate(&self) -> Result<(), AlgoError> {
-        Method::validate(self)
+        (**self).validate()
     }
 }
 

@@ -1,5 +1,5 @@
-//! The training methods as small units (the paper's Table I): each says
-//! which teacher it needs, who acts and who labels. The trainer
+//! The paper's training methods as small units (Table I): each says which
+//! teacher it needs, who acts and who labels. The trainer
 //! ([`TaskTrainer`](crate::TaskTrainer)) does the rest for every method, so a
 //! new method is one new implementation of [`TrainingMethod`].
 //!
@@ -12,92 +12,9 @@
 //! | [`MpcGps`] | `π_λ^GPS` ([`Teacher::TrajectoryKl`]), episodic | [`Actor::Teacher`] | `π_λ^GPS` |
 //! | [`PlatoEpisodic`] | `π_λ`, on MPC-GPS's episodes | [`Actor::Teacher`] | `π*` |
 
-use crate::error::{AlgoError, check_f64, check_usize};
-use crate::method::{ActionSource, MAX_LAMBDA};
+use crate::error::{AlgoError, check_usize};
 use crate::schedule::BetaSchedule;
-
-/// The teacher a method solves besides the expert `π*` (the MPC on the task
-/// cost alone).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Teacher {
-    /// None: only `π*`.
-    ExpertOnly,
-    /// `π_λ`: the MPC on `J + λ KL(π ‖ π_θ(·|o_t))`, the KL on the first
-    /// control (an [`ActionPrior`](plato_ilqg::ActionPrior)). Used once the
-    /// learner has been fitted and `λ > 0`; `π*` otherwise.
-    FirstControlKl,
-    /// `π_λ^GPS`: the MPC with a KL term at every knot towards the learner
-    /// linearised along the previous episode of the same condition
-    /// (MPC-GPS; episodic methods only).
-    TrajectoryKl,
-}
-
-/// Who executes the control at a training step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Actor {
-    /// The method's teacher (`π_λ` when it was solved, else `π*`).
-    Teacher,
-    /// Per step, `π*` with probability `β_i` ([`TrainingMethod::beta`]),
-    /// else the learner `π_θ` (DAgger's mixture, one draw per step).
-    Mixture,
-}
-
-/// One training method: which controllers it needs, who acts and who
-/// labels. Everything else (solving, noise, the dataset, fits, crashes and
-/// resets, records) is common to all methods.
-pub trait TrainingMethod: std::fmt::Debug {
-    /// A stable identifier including the parameters, e.g.
-    /// `"plato(lambda=10)"` (used in records).
-    fn name(&self) -> String;
-
-    /// The teacher besides `π*`. Default: none ([`Teacher::ExpertOnly`]).
-    fn teacher(&self) -> Teacher {
-        Teacher::ExpertOnly
-    }
-
-    /// The KL weight `λ` of that teacher (0 without one), dimensionless.
-    /// Default 0.
-    fn lambda(&self) -> f64 {
-        0.0
-    }
-
-    /// Who acts. Default: the teacher ([`Actor::Teacher`]).
-    fn actor(&self) -> Actor {
-        Actor::Teacher
-    }
-
-    /// The probability that `π*` acts at a step of iteration `iteration`
-    /// of `iterations` (recorded as `β`; the mixture's weight for
-    /// [`Actor::Mixture`]).
-    fn beta(&self, iteration: usize, iterations: usize) -> f64;
-
-    /// Who labels: [`ActionSource::Expert`] (`π*`, the default) or
-    /// [`ActionSource::Adaptive`] (the teacher, `π*` when it was not
-    /// solved).
-    fn label(&self) -> ActionSource {
-        ActionSource::Expert
-    }
-
-    /// The number of fixed start conditions of an episodic method (MPC-GPS),
-    /// `None` for reset-free training (default).
-    fn conditions(&self) -> Option<usize> {
-        None
-    }
-
-    /// Whether the method's `λ` follows the trainer's
-    /// [`LambdaAdaptation`](crate::LambdaAdaptation) (PLATO only). Default false.
-    fn adapts_lambda(&self) -> bool {
-        false
-    }
-
-    /// Checks the parameters.
-    ///
-    /// # Errors
-    /// [`AlgoError::InvalidConfig`] naming the field.
-    fn validate(&self) -> Result<(), AlgoError> {
-        Ok(())
-    }
-}
+use crate::training_method::{ActionSource, Actor, Teacher, TrainingMethod, check_lambda};
 
 /// Supervised learning: execute and label `π*`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -151,26 +68,13 @@ fn teacher_beta(lambda: f64) -> f64 {
     if lambda == 0.0 { 1.0 } else { 0.0 }
 }
 
-/// Checks a KL weight.
-pub(crate) fn check_lambda(field: &str, lambda: f64) -> Result<(), AlgoError> {
-    check_f64(
-        field,
-        lambda,
-        |v| (0.0..=MAX_LAMBDA).contains(&v),
-        "a value in [0, 1e9]",
-    )
-}
-
-impl TrainingMethod for Supervised {
+impl<const NU: usize> TrainingMethod<NU> for Supervised {
     fn name(&self) -> String {
         "supervised".into()
     }
-    fn beta(&self, _: usize, _: usize) -> f64 {
-        1.0
-    }
 }
 
-impl TrainingMethod for Dagger {
+impl<const NU: usize> TrainingMethod<NU> for Dagger {
     fn name(&self) -> String {
         format!("dagger({})", self.schedule.name())
     }
@@ -185,7 +89,7 @@ impl TrainingMethod for Dagger {
     }
 }
 
-impl TrainingMethod for Coaching {
+impl<const NU: usize> TrainingMethod<NU> for Coaching {
     fn name(&self) -> String {
         format!("coaching({},lambda={})", self.schedule.name(), self.lambda)
     }
@@ -210,7 +114,7 @@ impl TrainingMethod for Coaching {
     }
 }
 
-impl TrainingMethod for Plato {
+impl<const NU: usize> TrainingMethod<NU> for Plato {
     fn name(&self) -> String {
         format!("plato(lambda={})", self.lambda)
     }
@@ -242,7 +146,7 @@ fn check_episodic(variant: &str, lambda: f64, conditions: usize) -> Result<(), A
     check_usize(&format!("Method::{variant}::conditions"), conditions, 1, 64)
 }
 
-impl TrainingMethod for MpcGps {
+impl<const NU: usize> TrainingMethod<NU> for MpcGps {
     fn name(&self) -> String {
         episodic_name("mpc_gps", self.lambda, self.conditions)
     }
@@ -266,7 +170,7 @@ impl TrainingMethod for MpcGps {
     }
 }
 
-impl TrainingMethod for PlatoEpisodic {
+impl<const NU: usize> TrainingMethod<NU> for PlatoEpisodic {
     fn name(&self) -> String {
         episodic_name("plato_episodic", self.lambda, self.conditions)
     }

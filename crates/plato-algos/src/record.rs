@@ -1,61 +1,8 @@
-//! Results: one record per training iteration, and evaluation summaries.
+//! Results: one record per training iteration ([`IterationRecord`]).
 
 use serde::{Deserialize, Serialize};
 
 use crate::diagnostics::DiagnosticsReport;
-
-/// Outcome of evaluating one policy: `M` flights of the learned policy alone.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EvalReport {
-    /// Flight time of each evaluation flight until its first failure, capped
-    /// at the maximum flight time, in seconds.
-    pub flight_times_s: Vec<f64>,
-    /// Distance flown along the track (+x) in each flight, in metres.
-    pub distances_m: Vec<f64>,
-    /// Number of flights that reached the cap without failing.
-    pub completed: usize,
-    /// Mean time to failure (mean of `flight_times_s`), in seconds.
-    pub mttf_s: f64,
-    /// Sample standard deviation of `flight_times_s` (0 for one flight), in seconds.
-    pub mttf_std_s: f64,
-    /// Mean of `distances_m`, in metres.
-    pub mean_distance_m: f64,
-}
-
-impl EvalReport {
-    /// Summarises per-flight results.
-    pub fn from_flights(flight_times_s: Vec<f64>, distances_m: Vec<f64>, cap_s: f64) -> Self {
-        let (mttf_s, mttf_std_s) = mean_std(&flight_times_s);
-        let (mean_distance_m, _) = mean_std(&distances_m);
-        let completed = flight_times_s
-            .iter()
-            .filter(|&&t| t >= cap_s - 1e-9)
-            .count();
-        EvalReport {
-            flight_times_s,
-            distances_m,
-            completed,
-            mttf_s,
-            mttf_std_s,
-            mean_distance_m,
-        }
-    }
-}
-
-/// Mean and sample standard deviation (`n − 1` denominator; 0 if `n < 2`).
-pub fn mean_std(xs: &[f64]) -> (f64, f64) {
-    if xs.is_empty() {
-        return (0.0, 0.0);
-    }
-    let n = xs.len() as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    if xs.len() < 2 {
-        return (mean, 0.0);
-    }
-    let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
-    (mean, var.sqrt())
-}
 
 /// Everything measured in one training iteration `i` (0-based).
 ///
@@ -69,24 +16,37 @@ pub fn mean_std(xs: &[f64]) -> (f64, f64) {
 ///
 /// Every field except the `wall_` ones is a deterministic function of
 /// (configuration, method, seed).
+///
+/// Only the library builds complete records; a user's code starts one with
+/// [`IterationRecord::new`] and sets the fields it needs:
+///
+/// ```
+/// let mut record = plato_algos::IterationRecord::new("my_method", 7, 2);
+/// record.mttf_s = 12.5;
+/// record.training_crashes = 1;
+/// assert_eq!((record.seed, record.iteration), (7, 2));
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct IterationRecord {
-    /// [`Method::name`](crate::Method::name) of the method.
+    /// [`TrainingMethod::name`](crate::TrainingMethod::name) of the method
+    /// (or the experiment's label for it).
     pub method: String,
     /// Seed of the run.
     pub seed: u64,
     /// Iteration index `i`, from 0.
     pub iteration: usize,
-    /// Mixing weight `β_i` used in this iteration (1 for supervised, 0 for
-    /// PLATO and MPC-GPS).
+    /// [`TrainingMethod::beta`](crate::TrainingMethod::beta) of this
+    /// iteration (DAgger's mixing weight; 1 for supervised, 0 for PLATO and
+    /// MPC-GPS).
     pub beta: f64,
-    /// Crashes (collisions with an obstacle or the ground, non-finite state)
-    /// during this iteration's training flight.
+    /// Crashes ([`Failure::Crash`](crate::Failure::Crash): collisions,
+    /// non-finite states) during this iteration's training flight.
     pub training_crashes: usize,
-    /// Times the training flight left the flight envelope (above the
-    /// ceiling or too far from the track) without a collision; counted
-    /// apart from crashes, the vehicle is reset the same way.
+    /// Times the training flight left the allowed region without a
+    /// collision ([`Failure::LeftEnvelope`](crate::Failure::LeftEnvelope));
+    /// counted apart from crashes, the robot is respawned the same way.
     #[serde(default)]
     pub training_envelope_exits: usize,
     /// Control steps flown in this iteration.
@@ -102,7 +62,7 @@ pub struct IterationRecord {
     pub mttf_std_s: f64,
     /// Per-flight evaluation times (capped), in seconds.
     pub eval_flight_times_s: Vec<f64>,
-    /// Per-flight distance along the track (+x), in metres.
+    /// Per-flight progress ([`Task::progress_m`](crate::Task::progress_m)), in metres.
     pub eval_distances_m: Vec<f64>,
     /// Evaluation flights that reached the cap.
     pub eval_completed: usize,
@@ -128,7 +88,7 @@ pub struct IterationRecord {
     #[serde(default)]
     pub label_fallbacks: usize,
     /// Learning diagnostics, when enabled
-    /// ([`TrainerConfig::diagnostics`](crate::TrainerConfig::diagnostics)).
+    /// ([`LoopConfig::diagnostics`](crate::LoopConfig::diagnostics)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diagnostics: Option<DiagnosticsReport>,
     /// Final training loss reported by the policy fit (weighted Euclidean).
@@ -157,6 +117,45 @@ pub struct IterationRecord {
 }
 
 impl IterationRecord {
+    /// A record of iteration `iteration` of `method` on seed `seed` with
+    /// every measurement zero (empty flight lists, no diagnostics).
+    pub fn new(method: impl Into<String>, seed: u64, iteration: usize) -> Self {
+        IterationRecord {
+            method: method.into(),
+            seed,
+            iteration,
+            beta: 0.0,
+            training_crashes: 0,
+            training_envelope_exits: 0,
+            training_steps: 0,
+            learner_fraction: 0.0,
+            mean_task_cost: 0.0,
+            mttf_s: 0.0,
+            mttf_std_s: 0.0,
+            eval_flight_times_s: Vec::new(),
+            eval_distances_m: Vec::new(),
+            eval_completed: 0,
+            dataset_size: 0,
+            mean_teacher_kl: 0.0,
+            mean_lambda: 0.0,
+            mpc_failures: 0,
+            label_fallbacks: 0,
+            diagnostics: None,
+            training_loss: 0.0,
+            wall_time_s: 0.0,
+            wall_teacher_mpc_s: 0.0,
+            wall_label_mpc_s: 0.0,
+            wall_fit_s: 0.0,
+            wall_eval_s: 0.0,
+            wall_other_s: 0.0,
+        }
+    }
+
+    /// Training failures of this iteration: crashes plus envelope exits.
+    pub fn training_failures(&self) -> usize {
+        self.training_crashes + self.training_envelope_exits
+    }
+
     /// Sets every wall-clock field (`wall_time_s` and the `wall_` phase
     /// split) to zero: what is left is reproducible from (configuration,
     /// method, seed), so two runs can be compared with `==`.

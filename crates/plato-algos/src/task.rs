@@ -1,27 +1,21 @@
 //! The robot and its world, as the training methods see them: the
-//! [`Task`] trait.
+//! [`Task`] trait and its optional extension for episodic training,
+//! [`EpisodicTask`].
 //!
 //! A task bundles what PLATO and its baselines need from a robot: its
 //! [`Dynamics`], the task cost at the current state (an iLQG [`Cost`]), the
-//! learner's observation, the failure test and the respawn after a failure.
-//! The quadrotor tasks of the paper are one implementation
-//! ([`QuadrotorTask`](crate::QuadrotorTask)); `examples/custom_robot.rs`
-//! is another, written as an outside project would.
+//! learner's observation and the failure test. Six functions are required;
+//! the rest have defaults. How learned policies are evaluated is a trait of
+//! its own, [`EvaluationFlights`](crate::EvaluationFlights).
 
-use nalgebra::SVector;
+use nalgebra::{DMatrix, SVector};
 use plato_dynamics::Dynamics;
 use plato_ilqg::Cost;
-use rand_chacha::ChaCha8Rng;
 
 use crate::error::AlgoError;
+use crate::seeds::TaskRng;
 
-/// The random stream a task draws from (ChaCha8, so runs reproduce from a
-/// seed on every platform). The trainer passes the observation-noise
-/// stream to [`Task::observe`] and the task's own stream to
-/// [`Task::start`], [`Task::respawn`] and [`Task::after_step`].
-pub type TaskRng = ChaCha8Rng;
-
-/// How a flight (or any robot's run) failed.
+/// How a run of the robot failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Failure {
     /// A crash: a collision, or a state that is no longer finite. Counted in
@@ -32,25 +26,11 @@ pub enum Failure {
     LeftEnvelope,
 }
 
-/// How learned policies are evaluated: `flights` flights of the policy
-/// alone (mean action plus `control_noise`), each capped at
-/// `max_flight_time_s`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EvalProtocol {
-    /// Flights per evaluation, `≥ 1`.
-    pub flights: usize,
-    /// Cap of each flight (s), `> 0`.
-    pub max_flight_time_s: f64,
-    /// Standard deviation of the noise added to each executed control entry
-    /// (control units, e.g. rad/s), `≥ 0`.
-    pub control_noise: f64,
-}
-
 /// A robot in its world, for training and evaluating learned policies.
 ///
 /// `NX` is the state size, `NDX` its tangent size (state differences, e.g.
-/// 12 for the quadrotor's 13-entry state with a quaternion) and `NU` the
-/// control size, as in [`Dynamics`].
+/// 12 for a 13-entry state with a quaternion) and `NU` the control size, as
+/// in [`Dynamics`].
 ///
 /// # The training flight
 ///
@@ -64,10 +44,9 @@ pub struct EvalProtocol {
 ///    it continues from [`respawn`](Task::respawn) (reset-free training),
 /// 4. [`after_step`](Task::after_step) with the new state.
 ///
-/// After each iteration the trainer measures the learner's mean time to
-/// failure: [`evaluate_flights`](crate::evaluate_flights) flies it alone in
-/// the tasks of [`evaluation_flight`](Task::evaluation_flight) as
-/// [`evaluation_protocol`](Task::evaluation_protocol) says.
+/// Required: [`dynamics`](Task::dynamics), [`observation_dim`](Task::observation_dim),
+/// [`start`](Task::start), [`cost`](Task::cost), [`observe`](Task::observe)
+/// and [`failure`](Task::failure).
 pub trait Task<const NX: usize, const NDX: usize, const NU: usize> {
     /// The robot's dynamics.
     type Dynamics: Dynamics<NX, NDX, NU>;
@@ -86,14 +65,8 @@ pub trait Task<const NX: usize, const NDX: usize, const NU: usize> {
     /// flight) and returns its first state.
     ///
     /// # Errors
-    /// If the task cannot place the robot (e.g. [`AlgoError::NoFreePosition`]).
+    /// If the task cannot place the robot.
     fn start(&mut self, rng: &mut TaskRng) -> Result<SVector<f64, NX>, AlgoError>;
-
-    /// Called before every step from `x` (e.g. to stream an endless world
-    /// around the robot). Default: nothing.
-    fn prepare(&mut self, x: &SVector<f64, NX>) {
-        let _ = x;
-    }
 
     /// The task cost of the MPC teachers for the step from `x`.
     fn cost(&self, x: &SVector<f64, NX>) -> Self::StepCost<'_>;
@@ -115,7 +88,7 @@ pub trait Task<const NX: usize, const NDX: usize, const NU: usize> {
 
     /// The state to continue from after the failed state `failed`
     /// (reset-free training goes on from there; the teachers' warm starts
-    /// are dropped).
+    /// are dropped). Default: a new [`start`](Task::start).
     ///
     /// # Errors
     /// If no safe state exists.
@@ -123,7 +96,16 @@ pub trait Task<const NX: usize, const NDX: usize, const NU: usize> {
         &mut self,
         failed: &SVector<f64, NX>,
         rng: &mut TaskRng,
-    ) -> Result<SVector<f64, NX>, AlgoError>;
+    ) -> Result<SVector<f64, NX>, AlgoError> {
+        let _ = failed;
+        self.start(rng)
+    }
+
+    /// Called before every step from `x` (e.g. to stream an endless world
+    /// around the robot). Default: nothing.
+    fn prepare(&mut self, x: &SVector<f64, NX>) {
+        let _ = x;
+    }
 
     /// Called after every step with the state the flight continues from
     /// (e.g. to update a user command). Default: nothing.
@@ -142,20 +124,6 @@ pub trait Task<const NX: usize, const NDX: usize, const NU: usize> {
         Ok(false)
     }
 
-    /// Sets up the fixed start condition `condition` of episodic training
-    /// (MPC-GPS): the next [`start`](Task::start) must begin the same
-    /// episode every time. Default: an error (the task has no conditions).
-    ///
-    /// # Errors
-    /// If the task does not support episodic training.
-    fn enter_condition(&mut self, condition: usize) -> Result<(), AlgoError> {
-        Err(AlgoError::config(
-            "Task::enter_condition",
-            condition,
-            "a task with fixed start conditions (this task has none)",
-        ))
-    }
-
     /// Progress of the state `x` along the task (m, e.g. the distance along
     /// a track), for the evaluation's distances. Default 0.
     fn progress_m(&self, x: &SVector<f64, NX>) -> f64 {
@@ -163,32 +131,38 @@ pub trait Task<const NX: usize, const NDX: usize, const NU: usize> {
         0.0
     }
 
+    /// The task's episodic extension, if it supports episodic training
+    /// (MPC-GPS): implement [`EpisodicTask`] and return `Some(self)`.
+    /// Default: `None`.
+    fn as_episodic(&mut self) -> Option<&mut dyn EpisodicTask<NX, NDX, NU>> {
+        None
+    }
+}
+
+/// What episodic training (MPC-GPS and PLATO on its conditions) needs
+/// beyond a [`Task`]: fixed start conditions, and the part of the
+/// observation that is a function of the state (to linearise the learner
+/// along a recorded episode). A task offers it through
+/// [`Task::as_episodic`].
+pub trait EpisodicTask<const NX: usize, const NDX: usize, const NU: usize> {
+    /// Sets up the fixed start condition `condition`: the next
+    /// [`Task::start`] must begin the same episode every time.
+    ///
+    /// # Errors
+    /// If the condition's world cannot be built.
+    fn enter_condition(&mut self, condition: usize) -> Result<(), AlgoError>;
+
     /// Number of leading observation entries that are functions of the
-    /// state alone (proprioception), for MPC-GPS's linearised learner.
-    /// Default 0 (MPC-GPS's prior then has no feedback gain).
+    /// state alone (proprioception). Default 0 (MPC-GPS's prior then has no
+    /// feedback gain).
     fn proprioceptive_dim(&self) -> usize {
         0
     }
 
-    /// Writes `∂o/∂x` of the first [`proprioceptive_dim`](Task::proprioceptive_dim)
-    /// observation entries at `x` into `out`, row-major
-    /// (`proprioceptive_dim × NDX`, tangent-space columns). Default: nothing.
-    fn proprioceptive_jacobian(&self, x: &SVector<f64, NX>, out: &mut [f64]) {
+    /// Writes `∂o/∂x` of the first [`proprioceptive_dim`](EpisodicTask::proprioceptive_dim)
+    /// observation entries at `x` into `out`, a `proprioceptive_dim × NDX`
+    /// matrix (tangent-space columns). Default: nothing.
+    fn proprioceptive_jacobian(&self, x: &SVector<f64, NX>, out: &mut DMatrix<f64>) {
         let _ = (x, out);
     }
-
-    /// The task of evaluation flight `flight` after training iteration
-    /// `iteration` (e.g. a fresh world section; observation noise as the
-    /// evaluation protocol wants) and the seed of that flight's noise
-    /// stream. [`evaluate_flights`](crate::evaluate_flights) flies these.
-    ///
-    /// # Errors
-    /// If the flight's task cannot be built.
-    fn evaluation_flight(&self, iteration: usize, flight: usize) -> Result<(Self, u64), AlgoError>
-    where
-        Self: Sized;
-
-    /// How policies are evaluated in this task ([`evaluate_flights`](crate::evaluate_flights)
-    /// flies `flights` flights of [`evaluation_flight`](Task::evaluation_flight)).
-    fn evaluation_protocol(&self) -> EvalProtocol;
 }

@@ -1,36 +1,28 @@
 //! The controllers of a training step as Gaussians over controls:
 //! sampling, precisions, the adaptive teacher `π_λ` (a KL-prior MPC solve or
 //! its closed form at the first knot) and the acceptance test of PLATO's
-//! label solve. Generic over the robot's sizes.
+//! label solve from the teacher's plan. Generic over the robot's sizes.
 
 use nalgebra::{Cholesky, SMatrix, SVector};
 use plato_dynamics::Dynamics;
-use plato_ilqg::{ActionPrior, Cost, Mpc, MpcStep, Solution, box_qp};
+use plato_ilqg::{ActionPrior, Cost, Mpc, MpcStep, Problem, Solution, box_qp};
+use plato_policy::GaussianAction;
 
-/// A Gaussian over the `NU` controls.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Gauss<const NU: usize> {
-    pub(crate) mean: SVector<f64, NU>,
-    pub(crate) covariance: SMatrix<f64, NU, NU>,
-}
-
-impl<const NDX: usize, const NU: usize> From<&MpcStep<NDX, NU>> for Gauss<NU> {
-    fn from(s: &MpcStep<NDX, NU>) -> Self {
-        Gauss {
-            mean: s.mean,
-            covariance: s.covariance,
-        }
+/// The Gaussian of an MPC step.
+pub(crate) fn gaussian_of<const NDX: usize, const NU: usize>(
+    s: &MpcStep<NDX, NU>,
+) -> GaussianAction<NU> {
+    GaussianAction {
+        mean: s.mean,
+        covariance: s.covariance,
     }
 }
 
-/// Draws `N(0, I)` into an `NU`-vector.
-pub(crate) fn standard_normal<const NU: usize>(rng: &mut crate::TaskRng) -> SVector<f64, NU> {
-    use rand_distr::{Distribution, StandardNormal};
-    SVector::<f64, NU>::from_fn(|_, _| StandardNormal.sample(rng))
-}
-
 /// `mean + L z` with `L Lᵀ = covariance` (the mean if not SPD).
-pub(crate) fn sample<const NU: usize>(g: &Gauss<NU>, z: &SVector<f64, NU>) -> SVector<f64, NU> {
+pub(crate) fn sample<const NU: usize>(
+    g: &GaussianAction<NU>,
+    z: &SVector<f64, NU>,
+) -> SVector<f64, NU> {
     match Cholesky::new(g.covariance) {
         Some(c) => {
             let s = g.mean + c.l() * z;
@@ -72,13 +64,13 @@ pub(crate) fn label_accepted<const NX: usize, const NDX: usize, const NU: usize>
 }
 
 /// One adaptive-teacher MPC step: `π_λ` with the learner as an action prior
-/// on the first control (falls back to no prior if the learner's covariance
-/// is not positive definite).
+/// on the first control (no prior if the learner's covariance is not
+/// positive definite).
 pub(crate) fn adaptive_step<D, C, const NX: usize, const NDX: usize, const NU: usize>(
     teacher: &mut Mpc<NX, NDX, NU>,
     dynamics: &D,
     cost: &C,
-    learner: &Gauss<NU>,
+    learner: &GaussianAction<NU>,
     lambda: f64,
     x: &SVector<f64, NX>,
 ) -> MpcStep<NDX, NU>
@@ -86,9 +78,14 @@ where
     D: Dynamics<NX, NDX, NU>,
     C: Cost<NX, NDX, NU>,
 {
-    match ActionPrior::new(learner.mean, learner.covariance) {
-        Ok(prior) => teacher.step(dynamics, cost, &prior, lambda, x),
-        Err(_) => teacher.step(dynamics, cost, &(), 0.0, x),
+    let prior = ActionPrior::new(learner.mean, learner.covariance);
+    match prior
+        .as_ref()
+        .ok()
+        .and_then(|p| Problem::new(dynamics, cost, p, lambda).ok())
+    {
+        Some(problem) => teacher.step(problem, x),
+        None => teacher.step(Problem::without_prior(dynamics, cost), x),
     }
 }
 
@@ -96,12 +93,12 @@ where
 /// expert's controller (see [`AdaptiveSolve::FirstKnot`](crate::AdaptiveSolve::FirstKnot)).
 /// `None` if a covariance is not positive definite or the box QP fails.
 pub(crate) fn adaptive_first_knot<D, const NX: usize, const NDX: usize, const NU: usize>(
-    expert: &Gauss<NU>,
-    learner: &Gauss<NU>,
+    expert: &GaussianAction<NU>,
+    learner: &GaussianAction<NU>,
     alpha: f64,
     lambda: f64,
     dynamics: &D,
-) -> Option<Gauss<NU>>
+) -> Option<GaussianAction<NU>>
 where
     D: Dynamics<NX, NDX, NU>,
 {
@@ -115,7 +112,7 @@ where
     let hinv = Cholesky::new((h + h.transpose()) * 0.5)?.inverse();
     let covariance = (hinv + hinv.transpose()) * (0.5 * (alpha + lambda));
     let finite = sol.x.iter().chain(covariance.iter()).all(|v| v.is_finite());
-    finite.then_some(Gauss {
+    finite.then_some(GaussianAction {
         mean: sol.x,
         covariance,
     })

@@ -1,12 +1,9 @@
-//! Integration tests of plato-algos (one test binary; modules per topic).
+//! Integration tests of plato-algos (one test binary; modules per topic),
+//! on a small robot of their own: nothing here knows the quadrotor.
 
 mod common;
 mod config;
-mod cost;
-mod diagnostics;
-mod instrumented;
-mod lambda;
-mod learning;
-mod observation;
-mod strategies;
-mod switch;
+mod custom_method;
+mod roles;
+mod seeds;
+mod stats;

@@ -40,7 +40,9 @@ options:
   --lambda-rule D  apply the paper's rule for lambda to the tuning run in folder D
                (largest lambda before the teacher's task cost rises by 10 %; no training)
   --claims D   check the paper's claims on the finished run in folder D (no training);
-               prints PASS/FAIL/INCONCLUSIVE/N/A with 95 % intervals, writes D/claims.md
+               prints each comparison (BETTER/LEVEL/WORSE/INCONCLUSIVE, 10 % margin) and
+               whether the claim holds (PASS/FAIL/INCONCLUSIVE/N/A) with 95 % intervals,
+               writes D/claims.md
   --help       print this text";
 
 /// Parsed command-line options.

@@ -53,17 +53,17 @@ pub fn diagnostics_markdown(order: &[String], records: &[IterationRecord]) -> Op
             method.replace('|', "\\|"),
             iteration,
             ds.len(),
-            mean(&|d| some_if(d.samples, d.label_gap_rad_s), 1),
-            mean(&|d| some_if(d.samples, d.teacher_gap_rad_s), 1),
+            mean(&|d| some_if(d.samples, d.label_gap), 1),
+            mean(&|d| some_if(d.samples, d.teacher_gap), 1),
             mean(
                 &|d| some_if(
                     d.learner_samples_teacher_states,
-                    d.learner_gap_teacher_states_rad_s
+                    d.learner_gap_teacher_states
                 ),
                 1
             ),
             mean(
-                &|d| some_if(d.learner_samples_own_states, d.learner_gap_own_states_rad_s),
+                &|d| some_if(d.learner_samples_own_states, d.learner_gap_own_states),
                 1
             ),
             mean(
@@ -71,7 +71,7 @@ pub fn diagnostics_markdown(order: &[String], records: &[IterationRecord]) -> Op
                 1
             ),
             mean(
-                &|d| some_if(d.label_vs_expert_samples, d.label_vs_expert_mpc_rad_s),
+                &|d| some_if(d.label_vs_expert_samples, d.label_vs_expert_mpc),
                 1
             ),
             mean(&|d| some_if(d.label_pull_samples, d.label_pull_share), 2),

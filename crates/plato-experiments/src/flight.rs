@@ -1,14 +1,14 @@
 //! A picture of one flight of a learned policy: evaluation flight `k` of
-//! [`plato_algos::evaluate_policy`] (same world, start, noise and failure
-//! rules, flown by [`plato_algos::trace_evaluation_flight`]), drawn from
+//! [`plato_quadrotor::evaluate_policy`] (same world, start, noise and failure
+//! rules, flown by [`plato_quadrotor::trace_evaluation_flight`]), drawn from
 //! above over the obstacles with plato-world's [`plato_world::svg::top_down`].
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use plato_algos::{TrainerConfig, evaluation_world, trace_evaluation_flight};
 use plato_dynamics::quadrotor;
 use plato_policy::{GaussianMlp, Policy};
+use plato_quadrotor::{TrainerConfig, evaluation_world, trace_evaluation_flight};
 use plato_world::{Scene, svg};
 
 use crate::config::Experiment;

@@ -22,7 +22,7 @@ use plato_algos::{IterationRecord, Method};
 use crate::claims::load_arms;
 use crate::error::ExperimentError;
 use crate::records::read_run_folder;
-use crate::stats::{Interval, mean_interval};
+use plato_algos::{Interval, mean_interval};
 
 /// Default tolerated relative rise of the teacher's task cost: 10 %.
 pub const DEFAULT_TOLERANCE: f64 = 0.10;

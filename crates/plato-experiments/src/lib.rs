@@ -7,7 +7,7 @@
 //! plots like the paper's panels.
 //!
 //! Scope: orchestration only. Training and evaluation are
-//! [`plato_algos::Trainer`]'s; worlds and pictures are `plato-world`'s. Not
+//! [`plato_quadrotor::Trainer`]'s; worlds and pictures are `plato-world`'s. Not
 //! in scope: new algorithms, plotting backends other than SVG, a general
 //! command-line parser (the [`cli`] module parses the handful of flags the
 //! examples take).
@@ -127,7 +127,7 @@
 //! the paper's claims on a finished folder and writes `claims.md` (see
 //! [`claims`]). See [`runner`]
 //! for determinism and resume semantics, [`shard`] for cluster sweeps split
-//! over machines and merged, [`summary`] and [`stats`] for the intervals
+//! over machines and merged, [`summary`] and [`plato_algos::mean_interval`] for the intervals
 //! (and the wall-clock totals per phase), [`presets`] for each paper
 //! experiment's parameters.
 #![warn(missing_docs)]
@@ -145,12 +145,12 @@ pub mod records;
 pub mod report;
 pub mod runner;
 pub mod shard;
-pub mod stats;
 pub mod summary;
 pub mod survival;
 
 pub use claims::{
-    ClaimResult, ClaimsReport, Quantity, Verdict, check_claims, check_dir, write_claims,
+    ClaimOptions, ClaimResult, ClaimsReport, Comparison, Quantity, Verdict, check_claims,
+    check_claims_with, check_dir, check_dir_with, write_claims, write_claims_with,
 };
 pub use cli::CliArgs;
 pub use config::{
@@ -162,5 +162,4 @@ pub use presets::{PRESETS, Preset, Scale, load_preset, preset};
 pub use report::{Report, write_report};
 pub use runner::{JobExecutor, RunOptions, RunReport, TrainerExecutor, run, run_with};
 pub use shard::{Shard, merge};
-pub use stats::{Interval, mean_interval, student_t_quantile};
 pub use summary::{Summary, SummaryRow, WallRow};

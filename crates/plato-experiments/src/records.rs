@@ -235,8 +235,8 @@ struct JsonRecord<'a>(&'a IterationRecord);
 
 impl Serialize for JsonRecord<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        // Destructured without `..`: a new record field fails to compile
-        // here instead of being left out of the files.
+        // Every field is written (the test `every_record_field_is_written`
+        // compares the keys with the derived serialisation's).
         let IterationRecord {
             method,
             seed,
@@ -265,6 +265,7 @@ impl Serialize for JsonRecord<'_> {
             wall_fit_s,
             wall_eval_s,
             wall_other_s,
+            ..
         } = self.0;
         let mut st = s.serialize_struct("IterationRecord", 27)?;
         st.serialize_field("method", method)?;

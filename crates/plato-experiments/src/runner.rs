@@ -56,8 +56,9 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use plato_algos::{IterationRecord, Trainer};
+use plato_algos::IterationRecord;
 use plato_policy::GaussianMlp;
+use plato_quadrotor::Trainer;
 use rayon::prelude::*;
 
 use crate::config::{Arm, Experiment};
@@ -176,7 +177,7 @@ pub trait JobExecutor: Sync {
     }
 }
 
-/// Runs a job with [`plato_algos::Trainer`], iteration by iteration; saves
+/// Runs a job with [`plato_quadrotor::Trainer`], iteration by iteration; saves
 /// the final policy to `<out>/policies/<label>-seed<seed>.json` if
 /// `save_policies`.
 #[derive(Debug, Clone, Copy, Default)]

@@ -1,5 +1,5 @@
 //! Summary tables: mean MTTF and mean training crashes per method and
-//! iteration, with Student-t intervals over seeds (see [`crate::stats`]).
+//! iteration, with Student-t intervals over seeds (see [`plato_algos::mean_interval`]).
 //!
 //! Each seed contributes one value per (method, iteration): its MTTF (the
 //! mean of its evaluation flights) and its crash count. The table shows the
@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 use plato_algos::IterationRecord;
 
 use crate::config::Experiment;
-use crate::stats::{Interval, mean_interval};
+use plato_algos::{Interval, mean_interval};
 
 /// One row: a method at an iteration.
 #[derive(Debug, Clone, PartialEq)]

@@ -64,34 +64,33 @@ pub fn record(
     iteration: usize,
     mttf_s: f64,
 ) -> plato_algos::IterationRecord {
-    plato_algos::IterationRecord {
-        method: method.to_string(),
-        seed,
-        iteration,
-        beta: 0.0,
-        training_crashes: iteration,
-        training_envelope_exits: 0,
-        training_steps: 10,
-        learner_fraction: 0.5,
-        mean_task_cost: 1.0,
-        mttf_s,
-        mttf_std_s: 0.0,
-        eval_flight_times_s: vec![mttf_s],
-        eval_distances_m: vec![2.0],
-        eval_completed: 0,
-        dataset_size: iteration + 1,
-        mean_teacher_kl: 0.0,
-        mean_lambda: 0.0,
-        mpc_failures: 0,
-        label_fallbacks: 0,
-        diagnostics: None,
-        training_loss: 0.25,
-        wall_time_s: 0.5,
-        wall_teacher_mpc_s: 0.1,
-        wall_label_mpc_s: 0.1,
-        wall_fit_s: 0.1,
-        wall_eval_s: 0.1,
-        wall_other_s: 0.1,
+    {
+        let mut r = plato_algos::IterationRecord::new(method.to_string(), seed, iteration);
+        r.beta = 0.0;
+        r.training_crashes = iteration;
+        r.training_envelope_exits = 0;
+        r.training_steps = 10;
+        r.learner_fraction = 0.5;
+        r.mean_task_cost = 1.0;
+        r.mttf_s = mttf_s;
+        r.mttf_std_s = 0.0;
+        r.eval_flight_times_s = vec![mttf_s];
+        r.eval_distances_m = vec![2.0];
+        r.eval_completed = 0;
+        r.dataset_size = iteration + 1;
+        r.mean_teacher_kl = 0.0;
+        r.mean_lambda = 0.0;
+        r.mpc_failures = 0;
+        r.label_fallbacks = 0;
+        r.diagnostics = None;
+        r.training_loss = 0.25;
+        r.wall_time_s = 0.5;
+        r.wall_teacher_mpc_s = 0.1;
+        r.wall_label_mpc_s = 0.1;
+        r.wall_fit_s = 0.1;
+        r.wall_eval_s = 0.1;
+        r.wall_other_s = 0.1;
+        r
     }
 }
 

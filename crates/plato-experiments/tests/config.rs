@@ -1,7 +1,8 @@
 //! Experiment files: parsing, validation, error messages, overrides.
 
-use plato_algos::{Method, ObservationKind};
+use plato_algos::Method;
 use plato_experiments::{Experiment, ExperimentConfig, ExperimentError};
+use plato_quadrotor::ObservationKind;
 
 use crate::common::{TWO_METHODS, tiny_toml};
 

@@ -11,5 +11,4 @@ mod records;
 mod report;
 mod runner;
 mod shard;
-mod stats;
 mod summary;

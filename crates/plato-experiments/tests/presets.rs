@@ -82,11 +82,11 @@ fn special_presets_set_what_they_study() {
     let f = load_preset("full_state_vs_observation", Scale::Quick).expect("loads");
     assert!(f.arms.iter().any(|a| matches!(
         a.trainer.observation,
-        plato_algos::ObservationKind::FullState(_)
+        plato_quadrotor::ObservationKind::FullState(_)
     )));
     assert!(f.arms.iter().any(|a| matches!(
         a.trainer.observation,
-        plato_algos::ObservationKind::Sensor(_)
+        plato_quadrotor::ObservationKind::Sensor(_)
     )));
     let g = load_preset("mpc_gps_forest", Scale::Paper).expect("loads");
     assert!(g.arms.iter().any(|a| a.method.is_episodic()));

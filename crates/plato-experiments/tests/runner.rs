@@ -197,34 +197,33 @@ impl plato_experiments::JobExecutor for Synthetic {
                     )),
                 });
             }
-            sink(IterationRecord {
-                method: job.arm.label.clone(),
-                seed: job.seed,
-                iteration: i,
-                beta: 0.0,
-                training_crashes: i,
-                training_envelope_exits: 0,
-                training_steps: 1,
-                learner_fraction: 0.0,
-                mean_task_cost: 0.0,
-                mttf_s: job.seed as f64 + i as f64,
-                mttf_std_s: 0.0,
-                eval_flight_times_s: vec![job.seed as f64 + i as f64],
-                eval_distances_m: vec![0.0],
-                eval_completed: 0,
-                dataset_size: i + 1,
-                mean_teacher_kl: 0.0,
-                mpc_failures: 0,
-                label_fallbacks: 0,
-                mean_lambda: 0.0,
-                diagnostics: None,
-                training_loss: 0.0,
-                wall_time_s: 0.0,
-                wall_teacher_mpc_s: 0.0,
-                wall_label_mpc_s: 0.0,
-                wall_fit_s: 0.0,
-                wall_eval_s: 0.0,
-                wall_other_s: 0.0,
+            sink({
+                let mut r = IterationRecord::new(job.arm.label.clone(), job.seed, i);
+                r.beta = 0.0;
+                r.training_crashes = i;
+                r.training_envelope_exits = 0;
+                r.training_steps = 1;
+                r.learner_fraction = 0.0;
+                r.mean_task_cost = 0.0;
+                r.mttf_s = job.seed as f64 + i as f64;
+                r.mttf_std_s = 0.0;
+                r.eval_flight_times_s = vec![job.seed as f64 + i as f64];
+                r.eval_distances_m = vec![0.0];
+                r.eval_completed = 0;
+                r.dataset_size = i + 1;
+                r.mean_teacher_kl = 0.0;
+                r.mpc_failures = 0;
+                r.label_fallbacks = 0;
+                r.mean_lambda = 0.0;
+                r.diagnostics = None;
+                r.training_loss = 0.0;
+                r.wall_time_s = 0.0;
+                r.wall_teacher_mpc_s = 0.0;
+                r.wall_label_mpc_s = 0.0;
+                r.wall_fit_s = 0.0;
+                r.wall_eval_s = 0.0;
+                r.wall_other_s = 0.0;
+                r
             })?;
         }
         Ok(())

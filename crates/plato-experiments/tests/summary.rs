@@ -1,38 +1,38 @@
 //! Summary tables and plots from synthetic records.
 
 use plato_algos::IterationRecord;
+use plato_algos::student_t_quantile;
+use plato_experiments::Summary;
 use plato_experiments::plots::{Metric, panel_groups, panels_svg, plot_svg};
-use plato_experiments::{Summary, student_t_quantile};
 
 fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) -> IterationRecord {
-    IterationRecord {
-        method: method.into(),
-        seed,
-        iteration,
-        beta: 0.0,
-        training_crashes: crashes,
-        training_envelope_exits: 0,
-        training_steps: 100,
-        learner_fraction: 0.0,
-        mean_task_cost: 1.0,
-        mttf_s: mttf,
-        mttf_std_s: 0.0,
-        eval_flight_times_s: vec![mttf, mttf],
-        eval_distances_m: vec![mttf, 3.0 * mttf],
-        eval_completed: usize::from(mttf >= 10.0) * 2,
-        dataset_size: 100,
-        mean_teacher_kl: 0.0,
-        mpc_failures: 0,
-        label_fallbacks: 0,
-        mean_lambda: 0.0,
-        diagnostics: None,
-        training_loss: 0.1,
-        wall_time_s: 1.0,
-        wall_teacher_mpc_s: 0.0,
-        wall_label_mpc_s: 0.0,
-        wall_fit_s: 0.0,
-        wall_eval_s: 0.0,
-        wall_other_s: 0.0,
+    {
+        let mut r = IterationRecord::new(method, seed, iteration);
+        r.beta = 0.0;
+        r.training_crashes = crashes;
+        r.training_envelope_exits = 0;
+        r.training_steps = 100;
+        r.learner_fraction = 0.0;
+        r.mean_task_cost = 1.0;
+        r.mttf_s = mttf;
+        r.mttf_std_s = 0.0;
+        r.eval_flight_times_s = vec![mttf, mttf];
+        r.eval_distances_m = vec![mttf, 3.0 * mttf];
+        r.eval_completed = usize::from(mttf >= 10.0) * 2;
+        r.dataset_size = 100;
+        r.mean_teacher_kl = 0.0;
+        r.mpc_failures = 0;
+        r.label_fallbacks = 0;
+        r.mean_lambda = 0.0;
+        r.diagnostics = None;
+        r.training_loss = 0.1;
+        r.wall_time_s = 1.0;
+        r.wall_teacher_mpc_s = 0.0;
+        r.wall_label_mpc_s = 0.0;
+        r.wall_fit_s = 0.0;
+        r.wall_eval_s = 0.0;
+        r.wall_other_s = 0.0;
+        r
     }
 }
 

@@ -80,9 +80,19 @@ impl<const NDX: usize> Default for TerminalExpansion<NDX> {
 /// approximation is what makes the iteration robust. Implementations must not
 /// allocate; they are called once per knot and per line-search trial.
 /// Returning a non-finite cost is allowed: the solver rejects such trials.
+///
+/// Only [`stage_expansion`](Cost::stage_expansion) is required. The values
+/// [`stage_cost`](Cost::stage_cost) and [`terminal_cost`](Cost::terminal_cost)
+/// default to those returned by the expansions (override them when the value
+/// alone is cheaper: the line search calls them at every trial), and the
+/// terminal cost defaults to zero.
 pub trait Cost<const NX: usize, const NDX: usize, const NU: usize> {
-    /// Stage cost `l_t(x, u)`.
-    fn stage_cost(&self, knot: usize, x: &SVector<f64, NX>, u: &SVector<f64, NU>) -> f64;
+    /// Stage cost `l_t(x, u)`. Default: the value of
+    /// [`stage_expansion`](Cost::stage_expansion).
+    fn stage_cost(&self, knot: usize, x: &SVector<f64, NX>, u: &SVector<f64, NU>) -> f64 {
+        let mut scratch = StageExpansion::zeros();
+        self.stage_expansion(knot, x, u, &mut scratch)
+    }
 
     /// Writes the expansion of `l_t` at `(x, u)` into `out` (overwriting every
     /// field) and returns `l_t(x, u)`.
@@ -94,11 +104,20 @@ pub trait Cost<const NX: usize, const NDX: usize, const NU: usize> {
         out: &mut StageExpansion<NDX, NU>,
     ) -> f64;
 
-    /// Terminal cost `l_f(x)`.
-    fn terminal_cost(&self, x: &SVector<f64, NX>) -> f64;
+    /// Terminal cost `l_f(x)`. Default: the value of
+    /// [`terminal_expansion`](Cost::terminal_expansion).
+    fn terminal_cost(&self, x: &SVector<f64, NX>) -> f64 {
+        let mut scratch = TerminalExpansion::zeros();
+        self.terminal_expansion(x, &mut scratch)
+    }
 
     /// Writes the expansion of `l_f` at `x` into `out` and returns `l_f(x)`.
-    fn terminal_expansion(&self, x: &SVector<f64, NX>, out: &mut TerminalExpansion<NDX>) -> f64;
+    /// Default: no terminal cost (zero value, gradient and Hessian).
+    fn terminal_expansion(&self, x: &SVector<f64, NX>, out: &mut TerminalExpansion<NDX>) -> f64 {
+        let _ = x;
+        *out = TerminalExpansion::zeros();
+        0.0
+    }
 }
 
 impl<T, const NX: usize, const NDX: usize, const NU: usize> Cost<NX, NDX, NU> for &T

@@ -163,7 +163,7 @@
 //!     Vector2::new(100.0, 10.0),       // Q_f
 //! )?;
 //! let mut solver = Ilqg::<2, 2, 1>::new(40, IlqgConfig::default())?;
-//! let solution = solver.solve(&DoubleIntegrator, &cost, &(), 0.0, &Vector2::zeros(), None)?;
+//! let solution = solver.solve(Problem::without_prior(&DoubleIntegrator, &cost), &Vector2::zeros(), None)?;
 //! let end = solution.states.last().unwrap();
 //! assert!((end[0] - 1.0).abs() < 0.05);
 //! assert!(solution.controls.iter().all(|u| u[0].abs() <= 1.0));

@@ -297,16 +297,13 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
         }
     }
 
-    /// One receding-horizon step from the measured state `x0`: shift the
-    /// plan, re-solve (with the KL prior weighted by `lambda >= 0`), and
-    /// return the first control's Gaussian. Never returns non-finite values
-    /// (see the type docs for the recovery ladder).
+    /// One receding-horizon step of `problem` from the measured state `x0`:
+    /// shift the plan, re-solve, and return the first control's Gaussian.
+    /// Never returns non-finite values (see the type docs for the recovery
+    /// ladder). A problem without a KL prior is [`Problem::without_prior`].
     pub fn step<D, C, P>(
         &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
-        lambda: f64,
+        problem: Problem<'_, D, C, P>,
         x0: &SVector<f64, NX>,
     ) -> MpcStep<NDX, NU>
     where
@@ -314,15 +311,14 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
         C: Cost<NX, NDX, NU> + ?Sized,
         P: KlPrior<NX, NDX, NU> + ?Sized,
     {
+        let dynamics = problem.dynamics();
         self.steps += 1;
         let nominal = dynamics.clamp_control(&dynamics.nominal_control());
         let had_plan = self.has_plan;
         if had_plan {
             self.shift(nominal);
         }
-        let problem = Problem::new(dynamics, cost, prior, lambda)
-            .ok()
-            .filter(|_| x0.iter().all(|v| v.is_finite()));
+        let problem = Some(problem).filter(|_| x0.iter().all(|v| v.is_finite()));
         let mut recovery = None;
         let mut solved = false;
         if let Some(problem) = problem {

@@ -341,26 +341,22 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         &self.sol
     }
 
-    /// Solves from `x0`, starting from `initial_controls` (length `T`,
-    /// clamped into the box) or, if `None`, from the dynamics' nominal
-    /// control at every knot. `lambda >= 0` weights the KL prior.
+    /// Solves `problem` from `x0`, starting from `initial_controls` (length
+    /// `T`, clamped into the box) or, if `None`, from the dynamics' nominal
+    /// control at every knot.
     ///
-    /// The same as [`Problem::new`] followed by
-    /// [`start`](Self::start) and [`Session::run`]; use those to watch or
-    /// stop the iterations.
+    /// The same as [`start`](Self::start) followed by [`Session::run`]; use
+    /// those to watch or stop the iterations. A problem without a KL prior
+    /// is [`Problem::without_prior`].
     ///
     /// Returns the plan, its controller and statistics. Errors: invalid
     /// arguments, a non-finite initial rollout, a backward pass that fails in
     /// the first iteration even at the largest regularisation, or non-finite
     /// derivatives. Hitting the iteration, time or regularisation limit is
     /// not an error (see [`SolveStats::termination`]).
-    #[allow(clippy::too_many_arguments)]
     pub fn solve<D, C, P>(
         &mut self,
-        dynamics: &D,
-        cost: &C,
-        prior: &P,
-        lambda: f64,
+        problem: Problem<'_, D, C, P>,
         x0: &SVector<f64, NX>,
         initial_controls: Option<&[SVector<f64, NU>]>,
     ) -> Result<&Solution<NX, NDX, NU>, IlqgError>
@@ -369,7 +365,6 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         C: Cost<NX, NDX, NU> + ?Sized,
         P: KlPrior<NX, NDX, NU> + ?Sized,
     {
-        let problem = Problem::new(dynamics, cost, prior, lambda)?;
         self.start(problem, x0, initial_controls)?.run()
     }
 

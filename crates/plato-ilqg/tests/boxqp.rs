@@ -1,7 +1,7 @@
 //! The projected-Newton box QP and the box limits inside the solver.
 
 use nalgebra::{SMatrix, SVector};
-use plato_ilqg::{BoxQpConfig, Ilqg, IlqgConfig, QuadraticCost, box_qp};
+use plato_ilqg::{BoxQpConfig, Ilqg, IlqgConfig, Problem, QuadraticCost, box_qp};
 use proptest::prelude::*;
 
 use crate::strategies::{lq_problem, matrix, spd, vector};
@@ -153,7 +153,7 @@ proptest! {
         let sys = LinearSystem { lower: SVector::repeat(-limit), upper: SVector::repeat(limit), ..sys };
         let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
         let mut solver = Ilqg::<4, 4, 2>::new(15, IlqgConfig::default()).unwrap();
-        let sol = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+        let sol = solver.solve(Problem::without_prior(&sys, &cost), &x0, None).unwrap();
         prop_assert!(sol.stats.cost <= sol.stats.initial_cost);
         prop_assert!(sol.stats.converged, "{:?}", sol.stats);
         for t in 0..15 {

@@ -234,7 +234,7 @@ fn bad_arguments_are_errors_not_panics() {
     let short = vec![SVector::<f64, 1>::zeros(); 3];
     assert_eq!(
         solver
-            .solve(&sys, &cost, &(), 0.0, &x0, Some(&short))
+            .solve(Problem::without_prior(&sys, &cost), &x0, Some(&short))
             .unwrap_err(),
         IlqgError::LengthMismatch {
             field: "initial_controls",
@@ -244,27 +244,28 @@ fn bad_arguments_are_errors_not_panics() {
     );
     assert_eq!(
         solver
-            .solve(&sys, &cost, &(), 0.0, &Vector2::new(f64::NAN, 0.0), None)
+            .solve(
+                Problem::without_prior(&sys, &cost),
+                &Vector2::new(f64::NAN, 0.0),
+                None
+            )
             .unwrap_err(),
         IlqgError::NonFiniteInitialState
     );
-    assert!(matches!(
-        solver.solve(&sys, &cost, &(), -1.0, &x0, None),
-        Err(IlqgError::InvalidParameter {
-            field: "lambda",
-            ..
-        })
-    ));
     let mut nan_controls = vec![SVector::<f64, 1>::zeros(); 10];
     nan_controls[4][0] = f64::NAN;
     assert!(matches!(
-        solver.solve(&sys, &cost, &(), 0.0, &x0, Some(&nan_controls)),
+        solver.solve(
+            Problem::without_prior(&sys, &cost),
+            &x0,
+            Some(&nan_controls)
+        ),
         Err(IlqgError::NonFinite { knot: 4, .. })
     ));
     // Out-of-box initial controls are clamped, not rejected.
     let big = vec![SVector::<f64, 1>::repeat(50.0); 10];
     let sol = solver
-        .solve(&sys, &cost, &(), 0.0, &x0, Some(&big))
+        .solve(Problem::without_prior(&sys, &cost), &x0, Some(&big))
         .unwrap();
     assert!(sol.controls.iter().all(|u| u[0].abs() <= 1.0));
 }

@@ -3,7 +3,7 @@
 use nalgebra::{SMatrix, SVector, Vector2};
 use plato_dynamics::{Pendulum, PendulumParams};
 use plato_ilqg::{
-    Cost, Ilqg, IlqgConfig, IlqgError, KlPrior, LinearGaussianController, QuadraticCost,
+    Cost, Ilqg, IlqgConfig, IlqgError, KlPrior, LinearGaussianController, Problem, QuadraticCost,
     RegularisationConfig, RegularisationKind, StageExpansion, TerminalExpansion, Termination,
 };
 
@@ -35,7 +35,11 @@ fn controller_reproduces_the_solution_and_samples_with_its_covariance() {
     let cost = tracking(&sys);
     let mut solver = Ilqg::<2, 2, 1>::new(30, IlqgConfig::default()).unwrap();
     let sol = solver
-        .solve(&sys, &cost, &(), 0.0, &Vector2::new(0.2, -0.1), None)
+        .solve(
+            Problem::without_prior(&sys, &cost),
+            &Vector2::new(0.2, -0.1),
+            None,
+        )
         .unwrap();
     let ctrl = sol.controller();
     assert_eq!(ctrl.len(), 30);
@@ -102,7 +106,9 @@ fn indefinite_quu_raises_regularisation_or_fails_with_an_error() {
     let x0 = Vector2::new(1.0, 0.0);
     // Enough regularisation available: the solve proceeds after failures.
     let mut solver = Ilqg::<2, 2, 1>::new(10, IlqgConfig::default()).unwrap();
-    let sol = solver.solve(&sys, &Concave, &(), 0.0, &x0, None).unwrap();
+    let sol = solver
+        .solve(Problem::without_prior(&sys, &Concave), &x0, None)
+        .unwrap();
     assert!(sol.stats.cholesky_failures > 0);
     assert!(sol.stats.regularisation >= 1.0 || sol.stats.iterations > 1);
     assert!(
@@ -124,7 +130,7 @@ fn indefinite_quu_raises_regularisation_or_fails_with_an_error() {
         ..Default::default()
     };
     let mut solver = Ilqg::<2, 2, 1>::new(10, cfg).unwrap();
-    match solver.solve(&sys, &Concave, &(), 0.0, &x0, None) {
+    match solver.solve(Problem::without_prior(&sys, &Concave), &x0, None) {
         Err(IlqgError::BackwardPassFailed {
             knot,
             regularisation,
@@ -151,7 +157,7 @@ fn state_regularisation_reaches_the_same_swing_up() {
         };
         let mut solver = Ilqg::<2, 2, 1>::new(100, cfg).unwrap();
         let sol = solver
-            .solve(&p, &cost, &(), 0.0, &Vector2::zeros(), None)
+            .solve(Problem::without_prior(&p, &cost), &Vector2::zeros(), None)
             .unwrap();
         assert!(sol.stats.converged, "{kind:?}: {:?}", sol.stats);
         let end = sol.states.last().unwrap();
@@ -175,7 +181,7 @@ fn time_budget_stops_the_solve() {
     };
     let mut solver = Ilqg::<2, 2, 1>::new(100, cfg).unwrap();
     let sol = solver
-        .solve(&p, &cost, &(), 0.0, &Vector2::zeros(), None)
+        .solve(Problem::without_prior(&p, &cost), &Vector2::zeros(), None)
         .unwrap();
     assert_eq!(sol.stats.termination, Termination::TimeBudget);
     assert_eq!(sol.stats.iterations, 1);

@@ -34,7 +34,7 @@ proptest! {
     fn one_iteration_equals_riccati((sys, q, r, qf, xr, ur, x0) in lq_problem::<N, M>()) {
         let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
         let mut solver = Ilqg::<N, N, M>::new(T, exact_config()).unwrap();
-        let sol = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+        let sol = solver.solve(Problem::without_prior(&sys, &cost), &x0, None).unwrap();
         prop_assert_eq!(sol.stats.iterations, 1);
         prop_assert_eq!(sol.stats.step, 1.0);
 
@@ -59,7 +59,7 @@ proptest! {
         let mut cfg = exact_config();
         cfg.max_iterations = 5;
         solver.set_config(cfg).unwrap();
-        let sol2 = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+        let sol2 = solver.solve(Problem::without_prior(&sys, &cost), &x0, None).unwrap();
         prop_assert!(sol2.stats.converged);
         prop_assert!(((sol2.stats.cost - optimal) / optimal.abs().max(1.0)).abs() < 1e-9);
     }
@@ -81,7 +81,7 @@ proptest! {
         let mut cfg = exact_config();
         cfg.temperature = alpha;
         let mut solver = Ilqg::<N, N, M>::new(T, cfg).unwrap();
-        let sol = solver.solve(&sys, &cost, &prior, lambda, &x0, None).unwrap();
+        let sol = solver.solve(Problem::new(&sys, &cost, &prior, lambda).unwrap(), &x0, None).unwrap();
 
         let stages = vec![LqStage::tracking(&q, &r, &xr, &ur); T];
         let ric = riccati(&sys, &stages, &qf, &xr);
@@ -124,7 +124,7 @@ proptest! {
         let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
         let prior = LinearGaussianPrior::new(ks.clone(), kps.clone(), refs.clone(), vec![sigma; T]).unwrap();
         let mut solver = Ilqg::<N, N, M>::new(T, exact_config()).unwrap();
-        let sol = solver.solve(&sys, &cost, &prior, lambda, &x0, None).unwrap();
+        let sol = solver.solve(Problem::new(&sys, &cost, &prior, lambda).unwrap(), &x0, None).unwrap();
         let p = sigma.try_inverse().unwrap();
         let mut aug = vec![LqStage::tracking(&q, &r, &xr, &ur); T];
         for t in 0..T {
@@ -153,11 +153,11 @@ proptest! {
         let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
         let cfg = IlqgConfig { max_iterations: 3, ..Default::default() };
         let mut solver = Ilqg::<N, N, M>::new(T, cfg).unwrap();
-        let none = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap().clone();
+        let none = solver.solve(Problem::without_prior(&sys, &cost), &x0, None).unwrap().clone();
         let action = ActionPrior::new(mu, sigma).unwrap();
-        let with_action = solver.solve(&sys, &cost, &action, 0.0, &x0, None).unwrap().clone();
+        let with_action = solver.solve(Problem::new(&sys, &cost, &action, 0.0).unwrap(), &x0, None).unwrap().clone();
         let lg = LinearGaussianPrior::new(vec![mu; T], vec![kp; T], vec![xr; T], vec![sigma; T]).unwrap();
-        let with_lg = solver.solve(&sys, &cost, &lg, 0.0, &x0, None).unwrap().clone();
+        let with_lg = solver.solve(Problem::new(&sys, &cost, &lg, 0.0).unwrap(), &x0, None).unwrap().clone();
         for other in [&with_action, &with_lg] {
             prop_assert_eq!(&none.states, &other.states);
             prop_assert_eq!(&none.controls, &other.controls);
@@ -184,13 +184,13 @@ proptest! {
         let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
         let mut solver = Ilqg::<N, N, M>::new(T, IlqgConfig::default()).unwrap();
         let action = ActionPrior::new(mu, sigma).unwrap();
-        let sol = solver.solve(&sys, &cost, &action, lambda, &x0, None).unwrap();
+        let sol = solver.solve(Problem::new(&sys, &cost, &action, lambda).unwrap(), &x0, None).unwrap();
         prop_assert!((sol.controls[0] - mu).amax() < 1e-6 * (1.0 + mu.amax()), "{} vs {}", sol.controls[0], mu);
         prop_assert!(rel_diff(&sol.covariances[0], &sigma) < 1e-6);
         prop_assert!(sol.stats.kl < 1e-6);
 
         let lg = LinearGaussianPrior::new(vec![mu; T], vec![kp; T], vec![xref; T], vec![sigma; T]).unwrap();
-        let sol = solver.solve(&sys, &cost, &lg, lambda, &x0, None).unwrap();
+        let sol = solver.solve(Problem::new(&sys, &cost, &lg, lambda).unwrap(), &x0, None).unwrap();
         for t in 0..T {
             let target = mu + kp * (sol.states[t] - xref);
             prop_assert!((sol.controls[t] - target).amax() < 1e-4 * target.amax().max(1.0),
@@ -230,7 +230,9 @@ fn unstable_gain_error(
     let (xr, ur, x0) = (SVector::zeros(), SVector::zeros(), SVector::zeros());
     let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
     let mut solver = Ilqg::<N, N, M>::new(horizon, exact_config()).unwrap();
-    let sol = solver.solve(&sys, &cost, &(), 0.0, &x0, None).unwrap();
+    let sol = solver
+        .solve(Problem::without_prior(&sys, &cost), &x0, None)
+        .unwrap();
     let stages = vec![LqStage::tracking(&q, &r, &xr, &ur); horizon];
     let ric = riccati(&sys, &stages, &qf, &xr);
     (0..horizon)
@@ -320,7 +322,7 @@ fn termination_reports_max_iterations_and_stepwise_use_matches_solve() {
     let mut solver = Ilqg::<2, 2, 1>::new(20, exact_config()).unwrap();
     let x0 = SVector::<f64, 2>::zeros();
     let sol = solver
-        .solve(&sys, &cost, &(), 0.0, &x0, None)
+        .solve(Problem::without_prior(&sys, &cost), &x0, None)
         .unwrap()
         .clone();
     assert_eq!(sol.stats.termination, Termination::MaxIterations);

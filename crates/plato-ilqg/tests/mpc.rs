@@ -34,7 +34,7 @@ fn closed_loop_flies_to_the_goal_and_hovers() {
     let mut mpc = Mpc::<13, 12, 4>::new(T, MpcConfig::default()).unwrap();
     let mut x = state_at_rest(&Vector3::zeros());
     for _ in 0..100 {
-        let step = mpc.step(&quad, &cost, &(), 0.0, &x);
+        let step = mpc.step(Problem::without_prior(&quad, &cost), &x);
         assert!(finite_step(&step));
         assert!(step.recovery.is_none());
         assert!(step.stats.iterations <= 100);
@@ -55,21 +55,21 @@ fn warm_start_reuses_the_previous_plan_and_reset_drops_it() {
     let cfg = MpcConfig::default();
     let mut mpc = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
     let x0 = state_at_rest(&Vector3::zeros());
-    let first = mpc.step(&quad, &cost, &(), 0.0, &x0);
+    let first = mpc.step(Problem::without_prior(&quad, &cost), &x0);
     assert!(first.stats.converged);
     assert!(mpc.has_plan());
     // From the state the plan predicts, the shifted plan is already good: its
     // initial objective is far below a cold start's.
     let x1 = mpc.planned_states()[1];
-    let warm = mpc.step(&quad, &cost, &(), 0.0, &x1);
+    let warm = mpc.step(Problem::without_prior(&quad, &cost), &x1);
     assert!(warm.stats.iterations <= cfg.iterations_per_step);
     let mut cold = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
-    let cold_step = cold.step(&quad, &cost, &(), 0.0, &x1);
+    let cold_step = cold.step(Problem::without_prior(&quad, &cost), &x1);
     assert!(warm.stats.initial_cost < 0.2 * cold_step.stats.initial_cost);
     // After reset the next step is a cold solve, identical to a fresh MPC's.
     mpc.reset();
     assert!(!mpc.has_plan());
-    let again = mpc.step(&quad, &cost, &(), 0.0, &x1);
+    let again = mpc.step(Problem::without_prior(&quad, &cost), &x1);
     assert_eq!(again.mean, cold_step.mean);
     assert_eq!(again.stats, cold_step.stats);
 }
@@ -88,14 +88,14 @@ fn warm_start_from_a_disturbed_state_uses_the_measured_state() {
     };
     let mut mpc = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
     let x0 = state_at_rest(&Vector3::zeros());
-    mpc.step(&quad, &cost, &(), 0.0, &x0);
+    mpc.step(Problem::without_prior(&quad, &cost), &x0);
     let predicted = mpc.planned_states()[1];
     let gain1 = mpc.solution().gains[1];
     let u1 = mpc.planned_controls()[1];
     let mut x1 = predicted;
     x1[0] += 0.05; // 5 cm off in x
     x1[8] -= 0.2; // 0.2 m/s off in y velocity
-    let a = mpc.step(&quad, &cost, &(), 0.0, &x1);
+    let a = mpc.step(Problem::without_prior(&quad, &cost), &x1);
     assert!(a.recovery.is_none());
     assert_eq!(mpc.planned_states()[0], x1);
     // The initial rollout's first control is the shifted feedback law at x1.
@@ -116,22 +116,22 @@ fn action_prior_pulls_the_first_control() {
     let cost = point_to_point_cost(&quad, &goal());
     let x0 = state_at_rest(&Vector3::zeros());
     let mut mpc = Mpc::<13, 12, 4>::new(T, MpcConfig::default()).unwrap();
-    let free = mpc.step(&quad, &cost, &(), 0.0, &x0);
+    let free = mpc.step(Problem::without_prior(&quad, &cost), &x0);
     let prior_mean = Control::new(400.0, 460.0, 430.0, 450.0);
     let prior_cov = SMatrix::<f64, 4, 4>::identity() * 25.0;
     let prior = ActionPrior::new(prior_mean, prior_cov).unwrap();
     mpc.reset();
-    let zero = mpc.step(&quad, &cost, &prior, 0.0, &x0);
+    let zero = mpc.step(Problem::new(&quad, &cost, &prior, 0.0).unwrap(), &x0);
     assert_eq!(zero.mean, free.mean);
     assert_eq!(zero.covariance, free.covariance);
     mpc.reset();
-    let pulled = mpc.step(&quad, &cost, &prior, 1e9, &x0);
+    let pulled = mpc.step(Problem::new(&quad, &cost, &prior, 1e9).unwrap(), &x0);
     assert!((pulled.mean - prior_mean).amax() < 1e-3, "{}", pulled.mean);
     assert!((pulled.covariance - prior_cov).amax() < 1e-3 * 25.0);
     assert!(pulled.stats.kl < 1e-6);
     // A moderate λ lands in between, and the KL to the prior shrinks with λ.
     mpc.reset();
-    let mid = mpc.step(&quad, &cost, &prior, 1.0, &x0);
+    let mid = mpc.step(Problem::new(&quad, &cost, &prior, 1.0).unwrap(), &x0);
     let d_free = (free.mean - prior_mean).norm();
     let d_mid = (mid.mean - prior_mean).norm();
     assert!(d_mid < d_free && d_mid > 1e-3);
@@ -198,32 +198,32 @@ fn nan_cost_is_recovered_counted_and_never_returned() {
     let mut mpc = Mpc::<13, 12, 4>::new(T, MpcConfig::default()).unwrap();
     let mut x = state_at_rest(&Vector3::zeros());
     for _ in 0..5 {
-        let step = mpc.step(&quad, &cost, &(), 0.0, &x);
+        let step = mpc.step(Problem::without_prior(&quad, &cost), &x);
         assert!(step.recovery.is_none());
         x = quad.step(&x, &step.mean);
     }
     let before = mpc.planned_controls()[1];
     cost.poisoned.set(true);
-    let step = mpc.step(&quad, &cost, &(), 0.0, &x);
+    let step = mpc.step(Problem::without_prior(&quad, &cost), &x);
     assert_eq!(step.recovery, Some(Recovery::ShiftedPlan));
     assert_eq!(mpc.failures(), 1);
     assert!(finite_step(&step));
     // The fallback is the previous plan's next control (plus feedback).
     assert!((step.mean - before).amax() < 50.0);
     x = quad.step(&x, &step.mean);
-    let step = mpc.step(&quad, &cost, &(), 0.0, &x);
+    let step = mpc.step(Problem::without_prior(&quad, &cost), &x);
     assert_eq!(mpc.failures(), 2);
     assert!(finite_step(&step));
     cost.poisoned.set(false);
     x = quad.step(&x, &step.mean);
-    let step = mpc.step(&quad, &cost, &(), 0.0, &x);
+    let step = mpc.step(Problem::without_prior(&quad, &cost), &x);
     assert!(step.recovery.is_none());
     assert_eq!(mpc.failures(), 2);
 
     // Poisoned from the very first step: nothing to shift, hover is returned.
     let mut fresh = Mpc::<13, 12, 4>::new(T, MpcConfig::default()).unwrap();
     cost.poisoned.set(true);
-    let step = fresh.step(&quad, &cost, &(), 0.0, &x);
+    let step = fresh.step(Problem::without_prior(&quad, &cost), &x);
     assert_eq!(step.recovery, Some(Recovery::Nominal));
     assert_eq!(step.mean, quad.hover_control());
     assert_eq!(fresh.failures(), 1);
@@ -239,31 +239,28 @@ fn nan_in_part_of_the_state_space_is_handled_by_the_line_search() {
         ceiling: 0.3,
     };
     let mut mpc = Mpc::<13, 12, 4>::new(T, MpcConfig::default()).unwrap();
-    let step = mpc.step(&quad, &cost, &(), 0.0, &state_at_rest(&Vector3::zeros()));
+    let step = mpc.step(
+        Problem::without_prior(&quad, &cost),
+        &state_at_rest(&Vector3::zeros()),
+    );
     assert!(finite_step(&step));
     assert!(step.stats.non_finite_trials > 0, "{:?}", step.stats);
     assert!(mpc.planned_states().iter().all(|x| position(x).z <= 0.3));
 }
 
 #[test]
-fn non_finite_state_or_lambda_gives_the_nominal_control() {
+fn non_finite_state_gives_the_nominal_control() {
     let quad = Quadrotor::hummingbird();
     let cost = point_to_point_cost(&quad, &goal());
     let mut mpc = Mpc::<13, 12, 4>::new(T, MpcConfig::default()).unwrap();
     let mut x = state_at_rest(&Vector3::zeros());
     x[0] = f64::NAN;
-    let step = mpc.step(&quad, &cost, &(), 0.0, &x);
+    let step = mpc.step(Problem::without_prior(&quad, &cost), &x);
     assert_eq!(step.recovery, Some(Recovery::Nominal));
     assert!(finite_step(&step));
-    let step = mpc.step(
-        &quad,
-        &cost,
-        &(),
-        f64::NAN,
-        &state_at_rest(&Vector3::zeros()),
-    );
-    assert_eq!(step.recovery, Some(Recovery::Nominal));
-    assert_eq!(mpc.failures(), 2);
+    assert_eq!(mpc.failures(), 1);
+    // A non-finite λ never reaches the MPC: the problem refuses it.
+    assert!(Problem::new(&quad, &cost, &(), f64::NAN).is_err());
 }
 
 #[test]

@@ -4,7 +4,9 @@
 use nalgebra::{SVector, Vector2, Vector3};
 use plato_dynamics::quadrotor::state_at_rest;
 use plato_dynamics::{Dynamics, Pendulum, PendulumParams};
-use plato_ilqg::{Ilqg, IlqgConfig, LineSearchConfig, QuadraticCost, RegularisationConfig};
+use plato_ilqg::{
+    Ilqg, IlqgConfig, LineSearchConfig, Problem, QuadraticCost, RegularisationConfig,
+};
 
 use crate::quadrotor::{T, point_to_point_cost, quad};
 
@@ -26,7 +28,7 @@ fn pendulum_swings_up_within_the_torque_limit() {
     let cost = swing_up_cost(&p);
     let mut solver = Ilqg::<2, 2, 1>::new(100, IlqgConfig::default()).unwrap();
     let sol = solver
-        .solve(&p, &cost, &(), 0.0, &Vector2::zeros(), None)
+        .solve(Problem::without_prior(&p, &cost), &Vector2::zeros(), None)
         .unwrap();
     let end = sol.states.last().unwrap();
     assert!(
@@ -68,7 +70,9 @@ where
         ..Default::default()
     };
     let mut solver = Ilqg::<NX, NDX, NU>::new(horizon, cfg).unwrap();
-    let sol = solver.solve(dynamics, cost, &(), 0.0, x0, None).unwrap();
+    let sol = solver
+        .solve(Problem::without_prior(dynamics, cost), x0, None)
+        .unwrap();
     assert_eq!(sol.stats.clamped, 0);
     assert_eq!(sol.stats.step, alpha);
     sol.stats.actual_improvement / sol.stats.expected_improvement

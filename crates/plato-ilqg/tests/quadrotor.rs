@@ -4,7 +4,7 @@
 use nalgebra::{SVector, UnitQuaternion, Vector3};
 use plato_dynamics::quadrotor::{position, state_at_rest, state_from_parts};
 use plato_dynamics::{Dynamics, Quadrotor, QuadrotorParams};
-use plato_ilqg::{Ilqg, IlqgConfig, Mpc, MpcConfig, QuadraticCost};
+use plato_ilqg::{Ilqg, IlqgConfig, Mpc, MpcConfig, Problem, QuadraticCost};
 use proptest::prelude::*;
 
 use crate::strategies::vector;
@@ -52,7 +52,7 @@ fn point_to_point_reaches_the_goal_inside_the_limits() {
     let x0 = state_at_rest(&Vector3::zeros());
     let hover = vec![quad.hover_control(); T];
     let sol = solver
-        .solve(&quad, &cost, &(), 0.0, &x0, Some(&hover))
+        .solve(Problem::without_prior(&quad, &cost), &x0, Some(&hover))
         .unwrap();
     let end = position(sol.states.last().unwrap());
     println!("stats {:?}, end {:?}", sol.stats, end);
@@ -104,7 +104,7 @@ proptest! {
         let mut mpc = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
         let mut x = random_state(p, axis, angle, v, w);
         for _ in 0..5 {
-            let step = mpc.step(&quad, &cost, &(), 0.0, &x);
+            let step = mpc.step(Problem::without_prior(&quad, &cost), &x);
             prop_assert!(step.mean.iter().all(|u| u.is_finite() && (0.0..=838.0).contains(u)), "{}", step.mean);
             prop_assert!(step.covariance.iter().all(|c| c.is_finite()));
             prop_assert!(step.gain.iter().all(|c| c.is_finite()));

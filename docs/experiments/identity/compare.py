@@ -5,6 +5,9 @@ def load(p):
         r=json.loads(line)
         k=(r['method'],r['seed'],r['iteration'])
         r={a:b for a,b in r.items() if not a.startswith('wall_')}
+        # Diagnostics keys lost their `_rad_s` suffix in issue 18 (generic units).
+        if r.get('diagnostics'):
+            r['diagnostics']={a.removesuffix('_rad_s'):b for a,b in r['diagnostics'].items()}
         out[k]=r
     return out
 a=load(sys.argv[1]); b=load(sys.argv[2])

@@ -1,13 +1,13 @@
-//! Record lookup, per-seed statistics and the verdict rules shared by the
-//! claim checks (see the [parent module](super) for the definitions).
+//! Record lookup and the per-seed statistics of the claim checks (see the
+//! [parent module](super) for the definitions): MTTFs, the area under the
+//! MTTF curve, failure rates, paired differences, and their formatting.
 
 use std::collections::BTreeMap;
 
-use plato_algos::{IterationRecord, Method, ObservationKind};
+use plato_algos::IterationRecord;
 
-use super::{Quantity, Verdict};
-use crate::config::Arm;
-use crate::stats::{Interval, mean_interval};
+use super::Quantity;
+use plato_algos::{Interval, mean_interval};
 
 /// Confidence level of every interval.
 pub(super) const LEVEL: f64 = 0.95;
@@ -50,127 +50,173 @@ impl<'a> Data<'a> {
     pub(super) fn has(&self, label: &str) -> bool {
         self.by.get(label).is_some_and(|m| !m.is_empty())
     }
-
-    /// The record of each seed of `label` at `iteration`.
-    pub(super) fn at(&self, label: &str, iteration: usize) -> BTreeMap<u64, &'a IterationRecord> {
-        self.seeds(label)
-            .filter_map(|(s, its)| its.get(&iteration).map(|r| (s, *r)))
-            .collect()
-    }
 }
 
-/// MTTF of one arm at one iteration, per seed and over seeds.
-pub(super) struct ArmMttf {
-    /// Each seed's MTTF (s).
+/// One arm's statistic per seed, with its mean and interval over seeds.
+#[derive(Debug, Clone)]
+pub(super) struct ArmStat {
+    /// Each seed's value.
     pub per_seed: BTreeMap<u64, f64>,
-    /// Mean over seeds with its interval (s).
+    /// Mean over seeds with its 95 % interval.
     pub interval: Interval,
-    /// Share of the evaluation flights (all seeds) that reached the cap.
-    pub capped: f64,
+    /// For an MTTF: the share of the evaluation flights behind it (all
+    /// seeds) that reached the cap.
+    pub capped: Option<f64>,
 }
 
-impl ArmMttf {
-    /// As a [`Quantity`] named `name`.
-    pub(super) fn quantity(&self, name: &str) -> Quantity {
+impl ArmStat {
+    fn new(per_seed: BTreeMap<u64, f64>, capped: Option<f64>) -> Self {
+        let values: Vec<f64> = per_seed.values().copied().collect();
+        ArmStat {
+            interval: mean_interval(&values, LEVEL),
+            per_seed,
+            capped,
+        }
+    }
+
+    /// As a [`Quantity`] named `name` in `unit`.
+    pub(super) fn quantity(&self, name: &str, unit: &str) -> Quantity {
         Quantity {
             name: name.to_string(),
-            unit: "s".into(),
+            unit: unit.into(),
             interval: self.interval,
-            capped_fraction: Some(self.capped),
+            capped_fraction: self.capped,
         }
     }
 }
 
-/// The MTTF of `label` at `iteration` (None without records there).
-pub(super) fn mttf_at(data: &Data, label: &str, iteration: usize) -> Option<ArmMttf> {
-    let at = data.at(label, iteration);
+/// Share of `records`' evaluation flights that reached the cap (0 without
+/// flights).
+fn capped_share<'r>(records: impl Iterator<Item = &'r IterationRecord>) -> f64 {
+    let (mut flights, mut completed) = (0usize, 0usize);
+    for r in records {
+        flights = flights.saturating_add(r.eval_flight_times_s.len());
+        completed = completed.saturating_add(r.eval_completed);
+    }
+    if flights == 0 {
+        0.0
+    } else {
+        (completed as f64 / flights as f64).min(1.0)
+    }
+}
+
+/// The MTTF of `label` at `iteration` per seed (None without records
+/// there).
+pub(super) fn mttf_at(data: &Data, label: &str, iteration: usize) -> Option<ArmStat> {
+    let at: Vec<(u64, &IterationRecord)> = data
+        .seeds(label)
+        .filter_map(|(s, its)| its.get(&iteration).map(|r| (s, *r)))
+        .collect();
     if at.is_empty() {
         return None;
     }
-    let per_seed: BTreeMap<u64, f64> = at.iter().map(|(s, r)| (*s, r.mttf_s)).collect();
-    let values: Vec<f64> = per_seed.values().copied().collect();
-    let flights: usize = at.values().map(|r| r.eval_flight_times_s.len()).sum();
-    let completed: usize = at.values().map(|r| r.eval_completed).sum();
-    Some(ArmMttf {
-        interval: mean_interval(&values, LEVEL),
-        capped: if flights == 0 {
-            0.0
-        } else {
-            completed as f64 / flights as f64
-        },
-        per_seed,
-    })
+    let capped = capped_share(at.iter().map(|(_, r)| *r));
+    let per_seed = at.into_iter().map(|(s, r)| (s, r.mttf_s)).collect();
+    Some(ArmStat::new(per_seed, Some(capped)))
 }
 
-/// Mean and interval of `a[s] − b[s]` over the seeds both have, and that
-/// number of seeds.
+/// The area under the MTTF curve of `label` per seed: the mean of its MTTF
+/// over iterations `0..iterations` (s), for the seeds that have every one
+/// of them (None if no seed has).
+pub(super) fn mttf_area(data: &Data, label: &str, iterations: usize) -> Option<ArmStat> {
+    if iterations == 0 {
+        return None;
+    }
+    let mut per_seed = BTreeMap::new();
+    let mut used = Vec::new();
+    for (s, its) in data.seeds(label) {
+        let recs: Option<Vec<&IterationRecord>> =
+            (0..iterations).map(|i| its.get(&i).copied()).collect();
+        if let Some(recs) = recs {
+            let area = recs.iter().map(|r| r.mttf_s).sum::<f64>() / iterations as f64;
+            per_seed.insert(s, area);
+            used.extend(recs);
+        }
+    }
+    if per_seed.is_empty() {
+        return None;
+    }
+    let capped = capped_share(used.into_iter());
+    Some(ArmStat::new(per_seed, Some(capped)))
+}
+
+/// Failures of one training flight: crashes plus envelope exits.
+pub(super) fn failures(r: &IterationRecord) -> usize {
+    r.training_crashes.saturating_add(r.training_envelope_exits)
+}
+
+/// The one failure-rate formula: `120 s · failures / (steps · dt)`,
+/// failures per 2 minutes of training flight (None without flight time).
+pub(super) fn rate_per_2min(failures: usize, steps: usize, dt: f64) -> Option<f64> {
+    let t = steps as f64 * dt;
+    (t > 0.0 && t.is_finite()).then(|| PAPER_ITERATION_S * failures as f64 / t)
+}
+
+/// An arm's training failures over the iterations `from..` of each seed.
+#[derive(Debug, Clone)]
+pub(super) struct Failures {
+    /// Failures per 2 minutes per seed (seeds without flight time there are
+    /// left out).
+    pub rate: ArmStat,
+    /// Crashes summed over those seeds and iterations.
+    pub crashes: usize,
+    /// Envelope exits summed over those seeds and iterations.
+    pub exits: usize,
+    /// Training flight time summed over those seeds and iterations (s).
+    pub flight_s: f64,
+    /// The last iteration seen (None without records from `from` on).
+    pub last: Option<usize>,
+}
+
+/// The training failures of `label` over its iterations `from..` (the
+/// arm's control period is `dt`, s).
+pub(super) fn failures_from(data: &Data, label: &str, from: usize, dt: f64) -> Failures {
+    let mut out = Failures {
+        rate: ArmStat::new(BTreeMap::new(), None),
+        crashes: 0,
+        exits: 0,
+        flight_s: 0.0,
+        last: None,
+    };
+    let mut per_seed = BTreeMap::new();
+    for (s, its) in data.seeds(label) {
+        let (mut fails, mut steps) = (0usize, 0usize);
+        for (i, r) in its.range(from..) {
+            fails = fails.saturating_add(failures(r));
+            steps = steps.saturating_add(r.training_steps);
+            out.crashes = out.crashes.saturating_add(r.training_crashes);
+            out.exits = out.exits.saturating_add(r.training_envelope_exits);
+            out.last = out.last.max(Some(*i));
+        }
+        if let Some(rate) = rate_per_2min(fails, steps, dt) {
+            per_seed.insert(s, rate);
+            out.flight_s += steps as f64 * dt;
+        }
+    }
+    out.rate = ArmStat::new(per_seed, None);
+    out
+}
+
+impl Failures {
+    /// `label X crashes + Y envelope exits in Z min of flight`.
+    pub(super) fn parts(&self, label: &str) -> String {
+        format!(
+            "{label} {} crashes + {} envelope exits in {:.1} min of flight",
+            self.crashes,
+            self.exits,
+            self.flight_s / 60.0
+        )
+    }
+}
+
+/// Mean and interval of `a[s] − b[s]` over the seeds both have (`n` is
+/// that number of seeds).
 pub(super) fn paired(a: &BTreeMap<u64, f64>, b: &BTreeMap<u64, f64>) -> Interval {
     let diffs: Vec<f64> = a
         .iter()
         .filter_map(|(s, x)| b.get(s).map(|y| x - y))
         .collect();
     mean_interval(&diffs, LEVEL)
-}
-
-/// "Strictly better" rule for an estimate whose good side is above
-/// `threshold`: PASS if the whole interval is above it, INCONCLUSIVE if only
-/// the mean is, FAIL otherwise.
-pub(super) fn strictly_above(i: &Interval, threshold: f64) -> Verdict {
-    if i.lower() > threshold {
-        Verdict::Pass
-    } else if i.mean > threshold {
-        Verdict::Inconclusive
-    } else {
-        Verdict::Fail
-    }
-}
-
-/// "Strictly below" rule, the mirror of [`strictly_above`].
-pub(super) fn strictly_below(i: &Interval, threshold: f64) -> Verdict {
-    if i.upper() < threshold {
-        Verdict::Pass
-    } else if i.mean < threshold {
-        Verdict::Inconclusive
-    } else {
-        Verdict::Fail
-    }
-}
-
-/// "Better or comparable" rule: FAIL only if the whole interval is below
-/// `threshold`.
-pub(super) fn not_below(i: &Interval, threshold: f64) -> Verdict {
-    if i.upper() < threshold {
-        Verdict::Fail
-    } else {
-        Verdict::Pass
-    }
-}
-
-/// Whether `arm` is PLATO proper (`λ > 0`; PLATO with `λ = 0` is
-/// supervised learning).
-pub(super) fn is_plato(arm: &Arm) -> bool {
-    matches!(arm.method, Method::Plato { lambda } if lambda > 0.0)
-}
-
-/// Whether `arm` observes the sensor (not the full state).
-pub(super) fn observes_sensor(arm: &Arm) -> bool {
-    matches!(arm.trainer.observation, ObservationKind::Sensor(_))
-}
-
-/// The PLATO arm the claims are about: the first PLATO arm observing the
-/// sensor, else the first PLATO arm.
-pub(super) fn primary_plato(arms: &[Arm]) -> Option<&Arm> {
-    arms.iter()
-        .find(|a| is_plato(a) && observes_sensor(a))
-        .or_else(|| arms.iter().find(|a| is_plato(a)))
-}
-
-/// Whether `arm` executes a mixture with the learner (DAgger or coaching).
-pub(super) fn is_mixture(arm: &Arm) -> bool {
-    matches!(
-        arm.method,
-        Method::Dagger { .. } | Method::DaggerCoaching { .. }
-    )
 }
 
 /// `mean [lower, upper]` with `d` decimals, or the mean alone without an
@@ -188,13 +234,13 @@ pub(super) fn fmt_ci(i: &Interval, d: usize) -> String {
     }
 }
 
-/// `label MTTF s [lo, hi] (x % capped)`.
-pub(super) fn fmt_mttf(label: &str, m: &ArmMttf) -> String {
-    format!(
-        "{label} {} s ({:.0} % of flights at the cap)",
-        fmt_ci(&m.interval, 1),
-        m.capped * 100.0
-    )
+/// `label mean [lo, hi] s (x % of flights at the cap)` for an MTTF.
+pub(super) fn fmt_mttf(label: &str, m: &ArmStat) -> String {
+    let capped = m
+        .capped
+        .map(|c| format!(" ({:.0} % of flights at the cap)", c * 100.0))
+        .unwrap_or_default();
+    format!("{label} {} s{capped}", fmt_ci(&m.interval, 1))
 }
 
 /// A point value (no interval) as an [`Interval`] over `n` seeds.

@@ -10,7 +10,8 @@
 
 use std::path::PathBuf;
 
-use plato_algos::{Method, TrainerConfig};
+use plato_algos::Method;
+use plato_quadrotor::TrainerConfig;
 use serde::Serialize;
 
 mod overlay;
@@ -31,7 +32,7 @@ pub const MAX_SEEDS: usize = 10_000;
 /// Largest number of methods in one experiment.
 pub const MAX_METHODS: usize = 64;
 /// Largest KL weight `λ` (as `plato-algos`).
-pub const MAX_LAMBDA: f64 = plato_algos::method::MAX_LAMBDA;
+pub const MAX_LAMBDA: f64 = plato_algos::MAX_LAMBDA;
 
 /// One method of an experiment, fully resolved.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -3,7 +3,7 @@
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use plato_algos::{
+use plato_quadrotor::{
     CommandConfig, NoiseConfig, ObservationKind, TaskCostConfig, TrainerConfig, WorldSwitch,
 };
 use plato_world::{
@@ -201,7 +201,7 @@ impl ExperimentConfig {
                     angular_velocity: self.noise.angular_velocity_rad_s,
                 },
             },
-            evaluation: plato_algos::EvalConfig {
+            evaluation: plato_quadrotor::EvalConfig {
                 flights: self.evaluation.flights,
                 max_flight_time_s: self.evaluation.max_flight_time_s,
                 ..defaults.evaluation

@@ -4,7 +4,8 @@
 use std::fmt;
 use std::path::PathBuf;
 
-use plato_algos::{BetaSchedule, LocalMapConfig, Method};
+use plato_algos::{BetaSchedule, Method};
+use plato_quadrotor::LocalMapConfig;
 use serde::{Deserialize, Serialize};
 
 use super::{MAX_LAMBDA, SeedSpec};
@@ -351,7 +352,7 @@ pub struct ExperimentConfig {
     pub noise: NoiseSpec,
     /// The methods compared (1 to 64).
     pub methods: Vec<MethodSpec>,
-    /// Overrides of any other `plato-algos` [`TrainerConfig`](plato_algos::TrainerConfig) field, in its
+    /// Overrides of any other `plato-algos` [`TrainerConfig`](plato_quadrotor::TrainerConfig) field, in its
     /// serde layout (e.g. `[trainer.teacher] horizon = 15`,
     /// `[trainer.training] epochs = 10`, `[trainer.world.Forest]
     /// mean_spacing = 3.0`). Keys must exist in the trainer configuration;

@@ -8,6 +8,7 @@ use plato_dynamics::{Dynamics, Quadrotor, QuadrotorParams};
 
 use super::{Mpc, MpcConfig, MpcStep};
 use crate::cost::QuadraticCost;
+use crate::problem::Problem;
 
 /// The horizon of the quadrotor point-to-point problem (dt = 0.03 s).
 const T: usize = 33;
@@ -56,8 +57,8 @@ fn step_both(
 ) -> (MpcStep<12, 4>, MpcStep<12, 4>) {
     let mut b = a.clone();
     b.forget_derivatives();
-    let sa = a.step(quad, cost, &(), 0.0, x);
-    let sb = b.step(quad, cost, &(), 0.0, x);
+    let sa = a.step(Problem::without_prior(quad, cost), x);
+    let sb = b.step(Problem::without_prior(quad, cost), x);
     assert_eq!(sa.mean, sb.mean);
     assert_eq!(sa.covariance, sb.covariance);
     assert_eq!(sa.gain, sb.gain);
@@ -110,7 +111,10 @@ fn warm_start_from_a_disturbed_state_reuses_nothing_stale() {
         ..Default::default()
     };
     let mut mpc = Mpc::<13, 12, 4>::new(T, cfg).unwrap();
-    mpc.step(&quad, &cost, &(), 0.0, &state_at_rest(&Vector3::zeros()));
+    mpc.step(
+        Problem::without_prior(&quad, &cost),
+        &state_at_rest(&Vector3::zeros()),
+    );
     let mut x1 = mpc.planned_states()[1];
     x1[0] += 0.05; // 5 cm off in x
     x1[8] -= 0.2; // 0.2 m/s off in y velocity

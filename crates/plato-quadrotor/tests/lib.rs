@@ -1,0 +1,12 @@
+//! Integration tests of plato-algos (one test binary; modules per topic).
+
+mod common;
+mod config;
+mod cost;
+mod diagnostics;
+mod instrumented;
+mod lambda;
+mod learning;
+mod observation;
+mod strategies;
+mod switch;
