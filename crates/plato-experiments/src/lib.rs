@@ -154,8 +154,8 @@ pub use claims::{
 };
 pub use cli::CliArgs;
 pub use config::{
-    Arm, EvaluationSpec, Experiment, ExperimentConfig, MethodKind, MethodSpec, NoiseSpec,
-    ObservationChoice, ScheduleKind, SeedSpec, SensorKind, WorldKind,
+    Arm, EvaluationSpec, Experiment, ExperimentConfig, MethodSpec, NoiseSpec, ObservationChoice,
+    SeedSpec, SensorKind, WorldKind,
 };
 pub use error::ExperimentError;
 pub use presets::{PRESETS, Preset, Scale, load_preset, preset};

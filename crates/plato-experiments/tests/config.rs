@@ -360,3 +360,28 @@ fn a_100000_deep_line_gives_a_short_error_without_overflowing_the_stack() {
     let msg = err(&text);
     assert!(msg.len() < 1_000, "{} bytes", msg.len());
 }
+
+#[test]
+fn methods_are_read_as_plato_algos_methods_dart_included() {
+    let text = tiny_toml("[[methods]]\nkind = \"dart\"\nscale = 0.5\n");
+    let e = load(&text).expect("valid");
+    assert_eq!(e.arms[0].method, Method::Dart { scale: 0.5 });
+    assert_eq!(e.arms[0].label, "dart(scale=0.5)");
+    let msg = err(&tiny_toml(
+        "[[methods]]\nkind = \"plato\"\nlambda = 1.0\nscale = 0.5\n",
+    ));
+    assert!(
+        msg.contains("methods[0].scale") && msg.contains("plato"),
+        "{msg}"
+    );
+    let msg = err(&tiny_toml("[[methods]]\nkind = \"dart\"\nscale = -1.0\n"));
+    assert!(
+        msg.contains("methods[0].scale") && msg.contains("[0, 1e6]"),
+        "{msg}"
+    );
+    let msg = err(&tiny_toml("[[methods]]\nkind = \"dagger_plus\"\n"));
+    assert!(
+        msg.contains("methods[0].kind") && msg.contains("dart"),
+        "{msg}"
+    );
+}

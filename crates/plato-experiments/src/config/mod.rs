@@ -22,8 +22,8 @@ pub mod seeds;
 
 pub use parse::MAX_ECHO_CHARS;
 pub use schema::{
-    EvaluationSpec, ExperimentConfig, MethodKind, MethodSpec, NoiseSpec, ObservationChoice,
-    ScheduleKind, SensorKind, WorldKind,
+    EvaluationSpec, ExperimentConfig, MethodSpec, NoiseSpec, ObservationChoice, SensorKind,
+    WorldKind,
 };
 pub use seeds::SeedSpec;
 

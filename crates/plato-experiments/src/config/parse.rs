@@ -147,7 +147,7 @@ pub(crate) fn check_shapes(text: &str, source_name: &str) -> Result<(), Experime
                     text,
                     &format!("methods[{i}]"),
                     "a `[[methods]]` entry with keys kind, lambda, schedule, conditions, \
-                     observation, label",
+                     scale, observation, label",
                     e.get_ref(),
                     e.span(),
                 ));

@@ -1,15 +1,14 @@
 //! The experiment file's schema: worlds, sensors, observations,
 //! evaluation, noise, methods and the file itself.
 
-use std::fmt;
 use std::path::PathBuf;
 
-use plato_algos::{BetaSchedule, Method};
+use plato_algos::Method;
 use plato_quadrotor::LocalMapConfig;
 use serde::{Deserialize, Serialize};
 
-use super::{MAX_LAMBDA, SeedSpec};
-use crate::error::{ExperimentError, check_f64, check_usize};
+use super::SeedSpec;
+use crate::error::ExperimentError;
 
 /// The world the vehicle trains and is evaluated in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -109,88 +108,15 @@ pub struct NoiseSpec {
     pub sensor: f64,
 }
 
-/// A method's kind (see [`Method`] for what each does).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MethodKind {
-    /// Supervised learning: execute and label `π*`.
-    Supervised,
-    /// DAgger: execute the per-step mixture `β_i π* + (1 − β_i) π_θ`,
-    /// label `π*`. Needs `schedule`.
-    Dagger,
-    /// DAgger with coaching: mixture executed, adaptive teacher `π_λ`
-    /// labels. Needs `schedule` and `lambda`. Also accepted as
-    /// `dagger_coaching`.
-    #[serde(alias = "dagger_coaching")]
-    Coaching,
-    /// PLATO: execute `π_λ`, label `π*`. Needs `lambda`.
-    Plato,
-    /// MPC-GPS (episodic, deterministic resets). Needs `lambda` and
-    /// `conditions`.
-    MpcGps,
-    /// PLATO on MPC-GPS's episodic conditions (same start states, worlds
-    /// and resets as `mpc_gps` with the same `conditions`). Needs `lambda`
-    /// and `conditions`.
-    PlatoEpisodic,
-}
-
-impl MethodKind {
-    /// The TOML spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            MethodKind::Supervised => "supervised",
-            MethodKind::Dagger => "dagger",
-            MethodKind::Coaching => "coaching",
-            MethodKind::Plato => "plato",
-            MethodKind::MpcGps => "mpc_gps",
-            MethodKind::PlatoEpisodic => "plato_episodic",
-        }
-    }
-}
-
-/// DAgger mixing schedule (see [`BetaSchedule`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ScheduleKind {
-    /// `β` from 1 at the first iteration to 0 at the last.
-    LinearFull,
-    /// `β` from 1 to 0 at iteration `N/2`.
-    LinearHalf,
-    /// `β` from 1 to 0 at iteration `N/4`.
-    LinearQuarter,
-    /// `β = 1` at the first iteration, 0 afterwards ("1-0").
-    OneZero,
-}
-
-impl From<ScheduleKind> for BetaSchedule {
-    fn from(s: ScheduleKind) -> Self {
-        match s {
-            ScheduleKind::LinearFull => BetaSchedule::LinearFull,
-            ScheduleKind::LinearHalf => BetaSchedule::LinearHalf,
-            ScheduleKind::LinearQuarter => BetaSchedule::LinearQuarter,
-            ScheduleKind::OneZero => BetaSchedule::OneZero,
-        }
-    }
-}
-
-/// One `[[methods]]` entry.
+/// One `[[methods]]` entry: a [`Method`] in its serde form (its `kind` and
+/// parameters, e.g. `kind = "plato"`, `lambda = 10.0`; see [`Method`] for
+/// every kind), and optionally this arm's observation and label.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct MethodSpec {
-    /// The method.
-    pub kind: MethodKind,
-    /// KL weight `λ` (dimensionless), in `[0, 1e9]`: required by `plato`,
-    /// `coaching` and `mpc_gps`, not allowed otherwise.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lambda: Option<f64>,
-    /// Mixing schedule: required by `dagger` and `coaching`, not allowed
-    /// otherwise.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub schedule: Option<ScheduleKind>,
-    /// MPC-GPS start conditions (episodes per iteration), in `1..=64`:
-    /// required by `mpc_gps`, not allowed otherwise.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub conditions: Option<usize>,
+    /// The method's keys (`kind` and its parameters), read by
+    /// [`to_method`](MethodSpec::to_method).
+    #[serde(flatten)]
+    pub method: toml::Table,
     /// Overrides the experiment's `observation` for this method (the
     /// full-state comparison flies the same method with both).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -203,107 +129,104 @@ pub struct MethodSpec {
     pub label: Option<String>,
 }
 
+/// The `kind`s a method may have, for error messages.
+const KINDS: &str = "supervised, dagger, coaching, plato, mpc_gps, plato_episodic or dart (see plato_algos::Method)";
+
 impl MethodSpec {
-    /// A method without parameters set (fill them with the builder methods).
-    pub fn new(kind: MethodKind) -> Self {
+    /// The entry of `method` (no observation override, the default label).
+    pub fn from_method(method: &Method) -> Self {
+        let method = match toml::Value::try_from(method) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => toml::Table::new(),
+        };
         MethodSpec {
-            kind,
-            lambda: None,
-            schedule: None,
-            conditions: None,
+            method,
             observation: None,
             label: None,
         }
     }
 
-    /// Sets `lambda`.
-    pub fn with_lambda(mut self, lambda: f64) -> Self {
-        self.lambda = Some(lambda);
-        self
-    }
-
-    /// Sets `schedule`.
-    pub fn with_schedule(mut self, schedule: ScheduleKind) -> Self {
-        self.schedule = Some(schedule);
-        self
-    }
-
-    /// Converts to a [`Method`], checking that exactly the parameters the
-    /// kind needs are present and in range. `field` is the entry's path
+    /// The [`Method`] of this entry, validated. `field` is the entry's path
     /// (`methods[2]`), used in errors.
     ///
     /// # Errors
     /// [`ExperimentError::Missing`] or [`ExperimentError::Invalid`] naming
-    /// `methods[i].<parameter>`.
+    /// `methods[i].<parameter>` and what is allowed.
     pub fn to_method(&self, field: &str) -> Result<Method, ExperimentError> {
-        let kind = self.kind.name();
-        let needs = |name: &str, what: &str| {
-            ExperimentError::missing(
-                format!("{field}.{name}"),
-                format!("kind \"{kind}\" needs {name} ({what})"),
-            )
-        };
-        let refuse = |name: &str, value: &dyn fmt::Display| {
-            ExperimentError::invalid(
-                format!("{field}.{name}"),
-                value,
-                format!("no {name} for kind \"{kind}\""),
-            )
-        };
-        let lambda_range = "a KL weight in [0, 1e9]";
-        let uses_lambda = matches!(
-            self.kind,
-            MethodKind::Plato
-                | MethodKind::Coaching
-                | MethodKind::MpcGps
-                | MethodKind::PlatoEpisodic
-        );
-        let uses_schedule = matches!(self.kind, MethodKind::Dagger | MethodKind::Coaching);
-        let uses_conditions = matches!(self.kind, MethodKind::MpcGps | MethodKind::PlatoEpisodic);
-        let lambda = match (uses_lambda, self.lambda) {
-            (true, Some(l)) => {
-                check_f64(
-                    &format!("{field}.lambda"),
-                    l,
-                    |v| (0.0..=MAX_LAMBDA).contains(&v),
-                    lambda_range,
-                )?;
-                l
+        let kind = self
+            .method
+            .get("kind")
+            .and_then(|k| k.as_str())
+            .unwrap_or("?")
+            .to_string();
+        let method = Method::deserialize(toml::Value::Table(self.method.clone()))
+            .map_err(|e| method_error(field, &kind, &e.to_string()))?;
+        // serde ignores extra keys of a parameterless kind (`supervised`):
+        // every key must be one the method writes back.
+        let known = MethodSpec::from_method(&method).method;
+        if let Some(extra) = self.method.keys().find(|k| !known.contains_key(*k)) {
+            return Err(ExperimentError::invalid(
+                format!("{field}.{extra}"),
+                &self.method[extra],
+                format!("no {extra} for kind \"{kind}\""),
+            ));
+        }
+        method.validate().map_err(|e| {
+            let name = match &e {
+                plato_algos::AlgoError::InvalidConfig { field: f, .. } => {
+                    f.rsplit("::").next().unwrap_or(f).to_string()
+                }
+                _ => String::new(),
+            };
+            ExperimentError::Trainer {
+                context: format!("{field}.{name}"),
+                message: e.to_string(),
+                source: Some(Box::new(e)),
             }
-            (true, None) => return Err(needs("lambda", lambda_range)),
-            (false, Some(l)) => return Err(refuse("lambda", &l)),
-            (false, None) => 0.0,
-        };
-        let schedules = "one of \"linear_full\", \"linear_half\", \"linear_quarter\", \"one_zero\"";
-        let schedule = match (uses_schedule, self.schedule) {
-            (true, Some(s)) => BetaSchedule::from(s),
-            (true, None) => return Err(needs("schedule", schedules)),
-            (false, Some(s)) => return Err(refuse("schedule", &format!("{s:?}"))),
-            (false, None) => BetaSchedule::OneZero,
-        };
-        let conditions = match (uses_conditions, self.conditions) {
-            (true, Some(c)) => {
-                check_usize(&format!("{field}.conditions"), c, 1, 64)?;
-                c
-            }
-            (true, None) => return Err(needs("conditions", "an integer in 1..=64")),
-            (false, Some(c)) => return Err(refuse("conditions", &c)),
-            (false, None) => 0,
-        };
-        let method = match self.kind {
-            MethodKind::Supervised => Method::Supervised,
-            MethodKind::Dagger => Method::Dagger { schedule },
-            MethodKind::Coaching => Method::DaggerCoaching { schedule, lambda },
-            MethodKind::Plato => Method::Plato { lambda },
-            MethodKind::MpcGps => Method::MpcGps { lambda, conditions },
-            MethodKind::PlatoEpisodic => Method::PlatoEpisodic { lambda, conditions },
-        };
-        method.validate().map_err(|e| ExperimentError::Trainer {
-            context: field.to_string(),
-            message: e.to_string(),
-            source: Some(Box::new(e)),
         })?;
         Ok(method)
+    }
+}
+
+/// An experiment error for a `[[methods]]` entry that does not read as a
+/// [`Method`] (serde's message `message`), naming the parameter.
+fn method_error(field: &str, kind: &str, message: &str) -> ExperimentError {
+    let quoted = |prefix: &str| {
+        message
+            .split(prefix)
+            .nth(1)
+            .and_then(|rest| rest.split('`').next())
+            .map(str::to_string)
+    };
+    if let Some(name) = quoted("missing field `") {
+        return ExperimentError::missing(
+            format!("{field}.{name}"),
+            format!("kind \"{kind}\" needs {name} ({})", parameter_range(&name)),
+        );
+    }
+    if let Some(name) = quoted("unknown field `") {
+        return ExperimentError::invalid(
+            format!("{field}.{name}"),
+            &name,
+            format!("no {name} for kind \"{kind}\" ({message})"),
+        );
+    }
+    let unknown_kind = quoted("unknown variant `").is_some_and(|v| v == kind);
+    if unknown_kind || message.contains("missing field `kind`") {
+        return ExperimentError::invalid(format!("{field}.kind"), &kind, format!("one of {KINDS}"));
+    }
+    ExperimentError::invalid(field.to_string(), &kind, format!("a method ({message})"))
+}
+
+/// What a method parameter takes, in words.
+fn parameter_range(name: &str) -> &'static str {
+    match name {
+        "lambda" => "a KL weight in [0, 1e9]",
+        "schedule" => "one of \"linear_full\", \"linear_half\", \"linear_quarter\", \"one_zero\"",
+        "conditions" => "an integer in 1..=64",
+        "scale" => "a noise scale in [0, 1e6]",
+        "kind" => KINDS,
+        _ => "see plato_algos::Method",
     }
 }
 
