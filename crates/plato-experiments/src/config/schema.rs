@@ -213,9 +213,9 @@ fn method_error(field: &str, kind: &str, message: &str) -> ExperimentError {
     }
     let unknown_kind = quoted("unknown variant `").is_some_and(|v| v == kind);
     if unknown_kind || message.contains("missing field `kind`") {
-        return ExperimentError::invalid(format!("{field}.kind"), &kind, format!("one of {KINDS}"));
+        return ExperimentError::invalid(format!("{field}.kind"), kind, format!("one of {KINDS}"));
     }
-    ExperimentError::invalid(field.to_string(), &kind, format!("a method ({message})"))
+    ExperimentError::invalid(field.to_string(), kind, format!("a method ({message})"))
 }
 
 /// What a method parameter takes, in words.
