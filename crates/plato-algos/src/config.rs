@@ -220,6 +220,15 @@ impl TeacherConfig {
             1000,
         )?;
         self.lambda_adaptation.validate()?;
+        let a = &self.lambda_adaptation;
+        if a.enabled() && a.signal == crate::RiseSignal::TrustRegion && self.label_from_teacher_plan
+        {
+            return Err(AlgoError::config(
+                "TeacherConfig::label_from_teacher_plan",
+                true,
+                "false with the trust-region lambda (the label is solved before the teacher)",
+            ));
+        }
         self.mpc.validate().map_err(|e| {
             AlgoError::rejected("TeacherConfig::mpc", e, "a valid plato_ilqg::MpcConfig")
         })

@@ -1,8 +1,11 @@
 //! Online adaptation of PLATO's KL weight ([`LambdaAdaptation`]).
 
+use nalgebra::{Cholesky, SVector};
+use plato_policy::GaussianAction;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{AlgoError, check_f64};
+use crate::teacher::precision_of;
 
 /// Which task-cost rise drives the adaptation (see [`LambdaAdaptation`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -15,6 +18,13 @@ pub enum RiseSignal {
     /// The teacher plan's task cost against the label plan's at every
     /// control step.
     Plan,
+    /// At every control step, the largest `λ` whose teacher stays within a
+    /// trust region around the expert: the teacher's first-control mean
+    /// `μ_λ` (in iLQG's local quadratic model) is at most `cost_rise` nats
+    /// from the expert's Gaussian, `½ (μ_λ − μ*)ᵀ Σ*⁻¹ (μ_λ − μ*) ≤
+    /// cost_rise`, which is the Q-value rise `ΔQ / α` of following the
+    /// learner.
+    TrustRegion,
 }
 
 /// Online adaptation of PLATO's KL weight `λ`: the paper's rule for
@@ -37,6 +47,17 @@ pub enum RiseSignal {
 ///   cost per step of the executed training flight against that of
 ///   iteration 0 (the expert's own flight, before any learner exists):
 ///   exactly the quantity of the paper's rule, one update per iteration.
+/// * [`RiseSignal::TrustRegion`]: at every control step, the paper's rule in
+///   iLQG's local model of the expert's solve. The KL term moves the first
+///   control's mean to `μ_λ = μ* + (Quu + λ P)⁻¹ λ P (μ_θ − μ*)` (`Quu = α
+///   Σ*⁻¹` from the expert's covariance, `P = Σ_θ⁻¹` the learner's
+///   precision), whose cost rise over the expert's is `ΔQ = ½ (μ_λ − μ*)ᵀ
+///   Quu (μ_λ − μ*)`; `λ_t` is the largest `λ ∈ [lambda_min, lambda_max]`
+///   with `ΔQ / α ≤ cost_rise` (bisection in `log λ`). Where the expert's
+///   Q-function is steep (near an obstacle, through the dynamics' effect on
+///   the next state's value) the teacher stays close to the expert; where
+///   it is flat the teacher follows the learner, as DAgger does. The
+///   method's own `λ` is not used; `rate` neither.
 /// * [`RiseSignal::Plan`]: at every control step, the teacher plan's task
 ///   cost `J(π_λ)` against the label plan's `J(π*)` from the same state,
 ///   `r = (J(π_λ) − J(π*)) / max(J(π*), 1)`. Measured on tuning seeds this
@@ -50,8 +71,9 @@ pub enum RiseSignal {
 #[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct LambdaAdaptation {
-    /// Tolerated relative task-cost rise `δ` of the teacher's plan over the
-    /// label's, in `[0, 10]`; 0 (default) keeps `λ` fixed.
+    /// Tolerated rise `δ`, in `[0, 10]`; 0 (default) keeps `λ` fixed. A
+    /// relative task-cost rise for [`RiseSignal::Executed`] and
+    /// [`RiseSignal::Plan`], nats (`ΔQ / α`) for [`RiseSignal::TrustRegion`].
     pub cost_rise: f64,
     /// Largest change of `log λ` per update `η`, in `(0, 1]`. Default
     /// `ln 2` (at most a doubling or halving per iteration with
@@ -192,6 +214,29 @@ impl AdaptiveLambda {
         self.follows(RiseSignal::Plan)
     }
 
+    /// Whether `λ` is chosen per step by [`trust_region`](Self::trust_region)
+    /// (the expert is then solved before the teacher).
+    pub(crate) fn per_step(&self) -> bool {
+        self.follows(RiseSignal::TrustRegion)
+    }
+
+    /// [`RiseSignal::TrustRegion`]: the weight of this step, from the
+    /// expert's Gaussian `expert` (covariance `α Quu⁻¹`, `alpha` the
+    /// temperature) and the learner's `learner`. `None` if a covariance is
+    /// not positive definite or `alpha` is not positive.
+    pub(crate) fn trust_region<const NU: usize>(
+        &self,
+        expert: &GaussianAction<NU>,
+        learner: &GaussianAction<NU>,
+        alpha: f64,
+    ) -> Option<f64> {
+        let c = &self.config;
+        let bounds = (c.cost_rise, c.lambda_min, c.lambda_max);
+        (alpha > 0.0)
+            .then(|| trust_region_lambda(expert, learner, alpha, bounds))
+            .flatten()
+    }
+
     /// [`RiseSignal::Executed`]: after iteration `iteration` whose executed
     /// flight had mean task cost `cost` per step (iteration 0 sets the
     /// reference).
@@ -204,5 +249,104 @@ impl AdaptiveLambda {
             Some(reference) => self.lambda = self.config.update(self.lambda, cost, reference),
             None => {}
         }
+    }
+}
+
+/// The largest `λ ∈ [lo, hi]` whose first-control teacher mean stays within
+/// `bound` nats of the expert's Gaussian (see [`RiseSignal::TrustRegion`]),
+/// for the temperature `alpha > 0`: with `A = Σ*⁻¹` (so `Quu = α A`),
+/// `d(λ) = (A + (λ/α) P)⁻¹ (λ/α) P (μ_θ − μ*)` and `ΔQ / α = ½ dᵀ A d`.
+/// `None` if a covariance is not positive definite.
+pub(crate) fn trust_region_lambda<const NU: usize>(
+    expert: &GaussianAction<NU>,
+    learner: &GaussianAction<NU>,
+    alpha: f64,
+    (bound, lo, hi): (f64, f64, f64),
+) -> Option<f64> {
+    let a = precision_of(&expert.covariance)?;
+    let p = precision_of(&learner.covariance)?;
+    let delta: SVector<f64, NU> = learner.mean - expert.mean;
+    // Nats of the teacher's mean from the expert's at weight `lambda`.
+    let nats = |lambda: f64| -> Option<f64> {
+        let w = lambda / alpha;
+        let d = Cholesky::new(a + p * w)?.solve(&(p * delta * w));
+        Some(0.5 * d.dot(&(a * d)))
+    };
+    if nats(hi)? <= bound {
+        return Some(hi);
+    }
+    if nats(lo)? > bound {
+        return Some(lo);
+    }
+    let (mut low, mut high) = (lo.max(1e-12).ln(), hi.ln());
+    for _ in 0..40 {
+        let mid = 0.5 * (low + high);
+        if nats(mid.exp())? <= bound {
+            low = mid;
+        } else {
+            high = mid;
+        }
+    }
+    Some(low.exp())
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{SMatrix, Vector2};
+
+    use super::*;
+
+    fn gaussian(mean: [f64; 2], var: [f64; 2]) -> GaussianAction<2> {
+        GaussianAction {
+            mean: Vector2::new(mean[0], mean[1]),
+            covariance: SMatrix::from_diagonal(&Vector2::new(var[0], var[1])),
+        }
+    }
+
+    /// Nats of the closed-form teacher's mean from the expert at `lambda`.
+    fn nats(e: &GaussianAction<2>, l: &GaussianAction<2>, alpha: f64, lambda: f64) -> f64 {
+        let a = e.covariance.try_inverse().unwrap();
+        let quu = a * alpha;
+        let p = l.covariance.try_inverse().unwrap() * lambda;
+        let mu = (quu + p).try_inverse().unwrap() * (quu * e.mean + p * l.mean);
+        let d = mu - e.mean;
+        0.5 * d.dot(&(a * d))
+    }
+
+    #[test]
+    fn the_trust_region_weight_puts_the_teacher_on_the_boundary() {
+        let expert = gaussian([0.0, 0.0], [1.0, 4.0]);
+        let learner = gaussian([3.0, -2.0], [2.0, 1.0]);
+        let alpha = 5.0;
+        // The learner is 4.5 + 0.5 = 5 nats from the expert: a bound above
+        // that admits the largest weight, a bound of 0 the smallest.
+        assert_eq!(
+            trust_region_lambda(&expert, &learner, alpha, (6.0, 0.1, 1e4)),
+            Some(1e4)
+        );
+        assert_eq!(
+            trust_region_lambda(&expert, &learner, alpha, (0.0, 0.1, 1e4)),
+            Some(0.1)
+        );
+        for bound in [0.05, 0.5, 2.0] {
+            let lambda = trust_region_lambda(&expert, &learner, alpha, (bound, 0.1, 1e4)).unwrap();
+            assert!((nats(&expert, &learner, alpha, lambda) - bound).abs() < 1e-6 * (1.0 + bound));
+        }
+        // A steeper expert (smaller covariance: the Q-function rises fast)
+        // lets the teacher's mean move less far at the same cost rise.
+        let steep = gaussian([0.0, 0.0], [0.1, 0.4]);
+        let moved = |e: &GaussianAction<2>| {
+            let lambda = trust_region_lambda(e, &learner, alpha, (0.5, 0.1, 1e4)).unwrap();
+            let quu = e.covariance.try_inverse().unwrap() * alpha;
+            let p = learner.covariance.try_inverse().unwrap() * lambda;
+            ((quu + p).try_inverse().unwrap() * (quu * e.mean + p * learner.mean) - e.mean).norm()
+        };
+        assert!(moved(&steep) < moved(&expert));
+        // Not positive definite: no weight.
+        let bad = gaussian([0.0, 0.0], [-1.0, 1.0]);
+        assert_eq!(
+            trust_region_lambda(&bad, &learner, alpha, (0.5, 0.1, 1e4)),
+            None
+        );
     }
 }

@@ -151,7 +151,10 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
         match (r.teacher, learner) {
             (Teacher::FirstControlKl, Some(l)) if !r.teacher_acts => self.coach(r, &l, tally),
             (Teacher::FirstControlKl, Some(l)) if self.first_knot() => {
-                self.closed_form_teacher(r, &l, tally)
+                self.closed_form_teacher(r, &l, lambda, tally)
+            }
+            (Teacher::FirstControlKl, Some(l)) if lambda.per_step() => {
+                self.trust_region_teacher(r, &l, lambda, tally)
             }
             (Teacher::FirstControlKl, Some(l)) => self.plato_teacher(r, &l, lambda, tally),
             (Teacher::TrajectoryKl, _) => self.gps_teacher(r, tally),
@@ -218,6 +221,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
         &mut self,
         r: &Request<'_, D, C, NX, NDX, NU>,
         l: &GaussianAction<NU>,
+        lambda: &AdaptiveLambda,
         tally: &mut Tally,
     ) -> Solved<NU>
     where
@@ -227,10 +231,16 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
         let e = self.expert_step(r, tally);
         let expert = controller(ActionSource::Expert, &e);
         let alpha = self.config.mpc.solver.temperature;
+        let weight = match lambda.per_step() {
+            true => lambda.trust_region(&expert.action, l, alpha),
+            false => Some(r.lambda),
+        };
         let closed = e
             .recovery
             .is_none()
-            .then(|| adaptive_first_knot(&expert.action, l, alpha, r.lambda, r.dynamics))
+            .then(|| {
+                weight.and_then(|w| adaptive_first_knot(&expert.action, l, alpha, w, r.dynamics))
+            })
             .flatten();
         let mut solved = expert_only(expert);
         if let Some(action) = closed {
@@ -292,6 +302,45 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
                 learner: None,
             },
             label_from_solver: from_plan.is_some(),
+        }
+    }
+
+    /// PLATO with a per-step trust region ([`RiseSignal::TrustRegion`](crate::RiseSignal::TrustRegion)):
+    /// the label `π*` first, then the teacher's MPC at the weight that keeps
+    /// its first control within the trust region around `π*` (the expert
+    /// acts when that weight cannot be computed).
+    fn trust_region_teacher<D, C>(
+        &mut self,
+        r: &Request<'_, D, C, NX, NDX, NU>,
+        l: &GaussianAction<NU>,
+        lambda: &AdaptiveLambda,
+        tally: &mut Tally,
+    ) -> Solved<NU>
+    where
+        D: Dynamics<NX, NDX, NU>,
+        C: Cost<NX, NDX, NU>,
+    {
+        let e = self.expert_step(r, tally);
+        let expert = controller(ActionSource::Expert, &e);
+        let alpha = self.config.mpc.solver.temperature;
+        let Some(weight) = lambda.trust_region(&expert.action, l, alpha) else {
+            return expert_only(expert);
+        };
+        let teacher = &mut self.teacher;
+        let a = timed(&mut tally.teacher_s, || {
+            adaptive_step(teacher, r.dynamics, r.cost, l, weight, r.x)
+        });
+        let adaptive = controller(ActionSource::Adaptive, &a);
+        tally.lambda_sum += weight;
+        tally.lambda_count += 1;
+        Solved {
+            kl: Some(kl_of(&adaptive.action, l)),
+            controllers: Controllers {
+                expert: Some(expert),
+                adaptive: Some(adaptive),
+                learner: None,
+            },
+            label_from_solver: false,
         }
     }
 
