@@ -46,7 +46,7 @@ pub fn loop_config(iterations: usize, flight_time_s: f64) -> LoopConfig<TrainCon
 
 /// PLATO's KL weight (dimensionless), chosen on tuning seeds 100-104 (see
 /// docs/RESULTS.md, "A robot that is not the quadrotor").
-pub const LAMBDA: f64 = 3.0;
+pub const LAMBDA: f64 = 0.5;
 
 /// DART's noise scale `α`.
 pub const DART_SCALE: f64 = 1.0;
