@@ -385,3 +385,34 @@ fn methods_are_read_as_plato_algos_methods_dart_included() {
         "{msg}"
     );
 }
+
+#[test]
+fn a_method_may_override_its_own_trainer() {
+    let text = tiny_toml(
+        "[[methods]]\nkind = \"plato\"\nlambda = 10.0\n\n[[methods]]\nkind = \"plato\"\nlambda = 10.0\n\
+         label = \"plato(trust=1)\"\n[methods.trainer.teacher.lambda_adaptation]\ncost_rise = 1.0\n\
+         signal = \"trust_region\"\n",
+    );
+    let e = load(&text).expect("valid");
+    assert_eq!(e.arms[1].label, "plato(trust=1)");
+    let a = &e.arms[1].trainer.teacher.lambda_adaptation;
+    assert_eq!(
+        (a.cost_rise, a.signal),
+        (1.0, plato_algos::RiseSignal::TrustRegion)
+    );
+    assert!(!e.arms[0].trainer.teacher.lambda_adaptation.enabled());
+    // The fields the experiment sets stay its own, in a method too.
+    let text = tiny_toml(
+        "[[methods]]\nkind = \"plato\"\nlambda = 1.0\n[methods.trainer]\niterations = 9\n",
+    );
+    let msg = err(&text);
+    assert!(
+        msg.contains("methods[0].trainer.iterations") && msg.contains("top-level"),
+        "{msg}"
+    );
+    let text = tiny_toml(
+        "[[methods]]\nkind = \"plato\"\nlambda = 1.0\n[methods.trainer.teacher]\nhorizn = 9\n",
+    );
+    let msg = err(&text);
+    assert!(msg.contains("methods[0].trainer.teacher.horizn"), "{msg}");
+}

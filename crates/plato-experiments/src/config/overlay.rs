@@ -39,7 +39,9 @@ pub(super) fn overlay(
 ) -> Result<(), ExperimentError> {
     for (key, value) in over {
         let p = format!("{path}.{key}");
-        if let Some((_, hint)) = OWNED.iter().find(|(o, _)| *o == p) {
+        // `trainer.…` or a method's `methods[i].trainer.…`.
+        let owned = p.find("trainer.").map(|at| &p[at..]);
+        if let Some((_, hint)) = OWNED.iter().find(|(o, _)| Some(*o) == owned) {
             return Err(ExperimentError::UnknownKey {
                 field: p,
                 expected: format!("not overridable in [trainer]: {hint}"),

@@ -214,7 +214,19 @@ impl ExperimentConfig {
 
     /// Applies the `[trainer]` overrides to `base`.
     fn apply_overrides(&self, base: TrainerConfig) -> Result<TrainerConfig, ExperimentError> {
-        if self.trainer.is_empty() {
+        apply_overrides(base, &self.trainer, "trainer")
+    }
+}
+
+/// Applies the overrides `over` (a `[trainer]` table, at path `path` in the
+/// file) to `base`.
+fn apply_overrides(
+    base: TrainerConfig,
+    over: &toml::Table,
+    path: &str,
+) -> Result<TrainerConfig, ExperimentError> {
+    {
+        if over.is_empty() {
             return Ok(base);
         }
         let value = toml::Value::try_from(&base).map_err(|e| ExperimentError::Trainer {
@@ -229,16 +241,18 @@ impl ExperimentConfig {
                 source: None,
             });
         };
-        overlay(&mut table, &self.trainer, "trainer")?;
+        overlay(&mut table, over, path)?;
         toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| ExperimentError::Trainer {
-                context: "trainer".into(),
+                context: path.into(),
                 message: e.message().to_string(),
                 source: None,
             })
     }
+}
 
+impl ExperimentConfig {
     /// Validates the file and resolves it into an [`Experiment`]: one
     /// [`Arm`] (label, method, trainer configuration) per `[[methods]]`
     /// entry, the seeds and the output folder.
@@ -257,7 +271,8 @@ impl ExperimentConfig {
         for (i, spec) in self.methods.iter().enumerate() {
             let field = format!("methods[{i}]");
             let method = spec.to_method(&field)?;
-            let mut trainer = base.clone();
+            let mut trainer =
+                apply_overrides(base.clone(), &spec.trainer, &format!("{field}.trainer"))?;
             let overridden = spec.observation.filter(|o| *o != self.observation);
             if let Some(choice) = spec.observation {
                 trainer.observation = self.observation_kind(choice);

@@ -127,6 +127,11 @@ pub struct MethodSpec {
     /// characters; distinct across methods.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
+    /// Overrides of this arm's trainer configuration, applied after the
+    /// experiment's `[trainer]` ones (`[methods.trainer.teacher]
+    /// horizon = 20`); the same keys and restrictions.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub trainer: toml::Table,
 }
 
 /// The `kind`s a method may have, for error messages.
@@ -143,6 +148,7 @@ impl MethodSpec {
             method,
             observation: None,
             label: None,
+            trainer: toml::Table::new(),
         }
     }
 
