@@ -119,6 +119,26 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
         self.config.adaptive == AdaptiveSolve::FirstKnot && self.config.mpc.solver.temperature > 0.0
     }
 
+    /// `π_λ` from the teacher MPC with weight `lambda`, timed as a teacher
+    /// solve.
+    fn teacher_step<D, C>(
+        &mut self,
+        r: &Request<'_, D, C, NX, NDX, NU>,
+        l: &GaussianAction<NU>,
+        lambda: f64,
+        tally: &mut Tally,
+    ) -> Controller<NU>
+    where
+        D: Dynamics<NX, NDX, NU>,
+        C: Cost<NX, NDX, NU>,
+    {
+        let teacher = &mut self.teacher;
+        let a = timed(&mut tally.teacher_s, || {
+            adaptive_step(teacher, r.dynamics, r.cost, l, lambda, r.x)
+        });
+        controller(ActionSource::Adaptive, &a)
+    }
+
     /// `π*` from the expert MPC, timed as a label solve.
     fn expert_step<D, C>(
         &mut self,
@@ -196,23 +216,9 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
                 action,
                 labellable: expert.labellable,
             },
-            None => {
-                let teacher = &mut self.teacher;
-                let a = timed(&mut tally.teacher_s, || {
-                    adaptive_step(teacher, r.dynamics, r.cost, l, r.lambda, r.x)
-                });
-                controller(ActionSource::Adaptive, &a)
-            }
+            None => self.teacher_step(r, l, r.lambda, tally),
         };
-        Solved {
-            kl: Some(kl_of(&adaptive.action, l)),
-            controllers: Controllers {
-                expert: Some(expert),
-                adaptive: Some(adaptive),
-                learner: None,
-            },
-            label_from_solver: false,
-        }
+        with_teacher(expert, adaptive, l, false)
     }
 
     /// PLATO's teacher in closed form from `π*`'s first knot (the expert
@@ -267,11 +273,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
         D: Dynamics<NX, NDX, NU>,
         C: Cost<NX, NDX, NU>,
     {
-        let teacher = &mut self.teacher;
-        let a = timed(&mut tally.teacher_s, || {
-            adaptive_step(teacher, r.dynamics, r.cost, l, r.lambda, r.x)
-        });
-        let adaptive = controller(ActionSource::Adaptive, &a);
+        let adaptive = self.teacher_step(r, l, r.lambda, tally);
         let from_plan = self.label_from_plan(r, tally);
         tally.lambda_sum += r.lambda;
         tally.lambda_count += 1;
@@ -294,15 +296,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
             let teacher_cost = self.teacher.solution().stats.task_cost;
             lambda.after_step(r.lambda, teacher_cost, label_cost);
         }
-        Solved {
-            kl: Some(kl_of(&adaptive.action, l)),
-            controllers: Controllers {
-                expert: Some(expert),
-                adaptive: Some(adaptive),
-                learner: None,
-            },
-            label_from_solver: from_plan.is_some(),
-        }
+        with_teacher(expert, adaptive, l, from_plan.is_some())
     }
 
     /// PLATO with a per-step trust region ([`RiseSignal::TrustRegion`](crate::RiseSignal::TrustRegion)):
@@ -326,22 +320,10 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
         let Some(weight) = lambda.trust_region(&expert.action, l, alpha) else {
             return expert_only(expert);
         };
-        let teacher = &mut self.teacher;
-        let a = timed(&mut tally.teacher_s, || {
-            adaptive_step(teacher, r.dynamics, r.cost, l, weight, r.x)
-        });
-        let adaptive = controller(ActionSource::Adaptive, &a);
+        let adaptive = self.teacher_step(r, l, weight, tally);
         tally.lambda_sum += weight;
         tally.lambda_count += 1;
-        Solved {
-            kl: Some(kl_of(&adaptive.action, l)),
-            controllers: Controllers {
-                expert: Some(expert),
-                adaptive: Some(adaptive),
-                learner: None,
-            },
-            label_from_solver: false,
-        }
+        with_teacher(expert, adaptive, l, false)
     }
 
     /// PLATO's label solved from the teacher's plan, if configured and
@@ -422,6 +404,25 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
             },
             label_from_solver: false,
         }
+    }
+}
+
+/// `π*` and a teacher were solved; `learner` is the Gaussian the teacher
+/// was pulled toward.
+fn with_teacher<const NU: usize>(
+    expert: Controller<NU>,
+    adaptive: Controller<NU>,
+    learner: &GaussianAction<NU>,
+    label_from_solver: bool,
+) -> Solved<NU> {
+    Solved {
+        kl: Some(kl_of(&adaptive.action, learner)),
+        controllers: Controllers {
+            expert: Some(expert),
+            adaptive: Some(adaptive),
+            learner: None,
+        },
+        label_from_solver,
     }
 }
 
