@@ -71,7 +71,7 @@ pub enum RiseSignal {
 #[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct LambdaAdaptation {
-    /// Tolerated rise `δ`, in `[0, 10]`; 0 (default) keeps `λ` fixed. A
+    /// Tolerated rise `δ`, in `[0, 1e4]`; 0 (default) keeps `λ` fixed. A
     /// relative task-cost rise for [`RiseSignal::Executed`] and
     /// [`RiseSignal::Plan`], nats (`ΔQ / α`) for [`RiseSignal::TrustRegion`].
     pub cost_rise: f64,
@@ -123,8 +123,8 @@ impl LambdaAdaptation {
         check_f64(
             "LambdaAdaptation::cost_rise",
             self.cost_rise,
-            |v| (0.0..=10.0).contains(&v),
-            "a relative rise in [0, 10]",
+            |v| (0.0..=1e4).contains(&v),
+            "a rise in [0, 1e4] (relative, or nats for the trust region)",
         )?;
         check_f64(
             "LambdaAdaptation::rate",
