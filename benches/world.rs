@@ -14,8 +14,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{UnitQuaternion, Vector3};
 use plato::world::prelude::*;
 use plato::world::{
-    Camera, CameraConfig, Canyon, CanyonConfig, Forest, ForestConfig, Kinematics, Laser,
-    LaserConfig, ObservationBuilder, Scene, Sensor,
+    Camera, CameraConfig, CanyonConfig, ForestConfig, Kinematics, Laser, LaserConfig,
+    ObservationBuilder, Ray, Scene, Sensor, World,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -93,7 +93,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &dyn Scene, seed: u64, late
         b.iter(|| {
             let (p, q) = &poses[i % SAMPLES];
             i += 1;
-            black_box(scene.cast_ray(p, &(q * Vector3::x()), 5.0))
+            black_box(scene.cast_ray(&Ray::new(*p, q * Vector3::x(), 5.0)))
         })
     });
     let obs = ObservationBuilder::new(laser.clone());
@@ -115,7 +115,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &dyn Scene, seed: u64, late
 }
 
 fn forest(c: &mut Criterion) {
-    let mut f = Forest::new(ForestConfig {
+    let mut f = World::new(ForestConfig {
         seed: 42,
         ..Default::default()
     })
@@ -123,7 +123,7 @@ fn forest(c: &mut Criterion) {
     fly_to_1km(&mut f);
     println!(
         "forest window {:?}: {} trees",
-        f.streamed_range(),
+        f.window(),
         f.obstacles().len()
     );
     bench_scene(c, "forest_1km", &f, 1, 8.0);
@@ -140,7 +140,7 @@ fn forest(c: &mut Criterion) {
 }
 
 fn canyon(c: &mut Criterion) {
-    let mut k = Canyon::new(CanyonConfig {
+    let mut k = World::new(CanyonConfig {
         seed: 42,
         ..Default::default()
     })
@@ -148,7 +148,7 @@ fn canyon(c: &mut Criterion) {
     fly_to_1km(&mut k);
     println!(
         "canyon window {:?}: {} wall boxes",
-        k.streamed_range(),
+        k.window(),
         k.obstacles().len()
     );
     bench_scene(c, "canyon_1km", &k, 2, 1.5);

@@ -4,8 +4,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 use plato_dynamics::quadrotor::{self, index};
 use plato_world::{
-    AnySensor, Kinematics, ObservationBuilder, PROPRIOCEPTIVE_DIM, ProprioceptiveNoise, Scene,
-    gaussian,
+    AnySensor, Kinematics, ObservationBuilder, Proprioception, ProprioceptiveNoise, Scene, gaussian,
 };
 use rand::RngCore;
 
@@ -81,7 +80,7 @@ impl QuadrotorObservation {
     /// lateral offset) — the part [`QuadrotorObservation::state_jacobian`] differentiates.
     pub fn proprioceptive_dim(&self) -> usize {
         match &self.kind {
-            Kind::Sensor(_) => PROPRIOCEPTIVE_DIM,
+            Kind::Sensor(_) => Proprioception::DIM,
             Kind::FullState(_) => FULL_STATE_DIM,
         }
     }
@@ -99,12 +98,7 @@ impl QuadrotorObservation {
         rng: &mut dyn RngCore,
         out: &mut [f64],
     ) -> Result<(), AlgoError> {
-        let k = Kinematics {
-            position: quadrotor::position(x),
-            orientation: quadrotor::orientation(x),
-            linear_velocity: quadrotor::velocity(x),
-            angular_velocity: quadrotor::angular_velocity(x),
-        };
+        let k = kinematics(x);
         match &self.kind {
             Kind::Sensor(b) => b
                 .build(scene, &k, command, rng, out)
@@ -127,10 +121,9 @@ impl QuadrotorObservation {
                 let track = scene.track_point(p.x);
                 out[0] = p.z;
                 out[1] = p.y - track.y;
-                let q = k.orientation.quaternion();
-                let s = if q.w < 0.0 { -1.0 } else { 1.0 };
-                for (i, c) in [q.w, q.i, q.j, q.k].into_iter().enumerate() {
-                    out[2 + i] = s * c + gaussian(rng, n.orientation);
+                let q = &Proprioception::values(&k)[Proprioception::ORIENTATION..][..4];
+                for (i, c) in q.iter().enumerate() {
+                    out[2 + i] = c + gaussian(rng, n.orientation);
                 }
                 for i in 0..3 {
                     out[6 + i] = k.linear_velocity[i] + gaussian(rng, n.linear_velocity);
@@ -155,47 +148,52 @@ impl QuadrotorObservation {
     /// rows; the remaining rows are zero) at `x`, for the tangent
     /// `[dp, dθ (body), dv, dω]`, without noise. Sensor values (ranges,
     /// pixels, map) are not differentiated. Used to linearise the learner
-    /// for MPC-GPS.
+    /// for MPC-GPS. The orientation and velocity blocks are plato-world's
+    /// [`Proprioception::jacobian`], its columns mapped to the quadrotor's
+    /// tangent indices.
     pub fn state_jacobian(&self, x: &SVector<f64, 13>) -> SMatrix<f64, 12, 12> {
         // Rows laid out as the observation's leading part; unused rows zero.
         let mut j = SMatrix::<f64, 12, 12>::zeros();
-        let q = quadrotor::orientation(x);
-        let qq = q.quaternion();
-        let s = if qq.w < 0.0 { -1.0 } else { 1.0 };
-        let (w, a, b, c) = (s * qq.w, s * qq.i, s * qq.j, s * qq.k);
-        // d(q ⊗ exp(dθ))/d dθ = ½ [−v ; w I + [v]×] for q = (w, v).
-        let dq = SMatrix::<f64, 4, 3>::new(
-            -a, -b, -c, //
-            w, -c, b, //
-            c, w, -a, //
-            -b, a, w,
-        ) * 0.5;
-        let tr = index::TANGENT_ROTATION;
-        let tv = index::TANGENT_VELOCITY;
-        let tw = index::TANGENT_ANGULAR_VELOCITY;
+        let pj = Proprioception::jacobian(&kinematics(x));
+        let columns = [
+            (Proprioception::D_ROTATION, index::TANGENT_ROTATION),
+            (Proprioception::D_LINEAR_VELOCITY, index::TANGENT_VELOCITY),
+            (
+                Proprioception::D_ANGULAR_VELOCITY,
+                index::TANGENT_ANGULAR_VELOCITY,
+            ),
+        ];
         match &self.kind {
             Kind::Sensor(_) => {
-                j.fixed_view_mut::<4, 3>(0, tr).copy_from(&dq);
-                let rt = q.inverse().to_rotation_matrix().into_inner();
-                let vb = rt * quadrotor::velocity(x);
-                // v_b(θ ⊕ dθ) = exp(−dθ) v_b ⇒ ∂v_b/∂dθ = [v_b]×.
-                j.fixed_view_mut::<3, 3>(4, tr)
-                    .copy_from(&crate::geometry::skew(&vb));
-                j.fixed_view_mut::<3, 3>(4, tv).copy_from(&rt);
-                j.fixed_view_mut::<3, 3>(7, tw)
-                    .copy_from(&nalgebra::Matrix3::identity());
+                for (from, to) in columns {
+                    j.fixed_view_mut::<{ Proprioception::DIM }, 3>(0, to)
+                        .copy_from(&pj.fixed_view::<{ Proprioception::DIM }, 3>(0, from));
+                }
             }
             Kind::FullState(_) => {
+                let tr = index::TANGENT_ROTATION;
                 j[(0, 2)] = 1.0;
                 j[(1, 1)] = 1.0;
-                j.fixed_view_mut::<4, 3>(2, tr).copy_from(&dq);
-                j.fixed_view_mut::<3, 3>(6, tv)
+                j.fixed_view_mut::<4, 3>(2, tr).copy_from(
+                    &pj.fixed_view::<4, 3>(Proprioception::ORIENTATION, Proprioception::D_ROTATION),
+                );
+                j.fixed_view_mut::<3, 3>(6, index::TANGENT_VELOCITY)
                     .copy_from(&nalgebra::Matrix3::identity());
-                j.fixed_view_mut::<3, 3>(9, tw)
+                j.fixed_view_mut::<3, 3>(9, index::TANGENT_ANGULAR_VELOCITY)
                     .copy_from(&nalgebra::Matrix3::identity());
             }
         }
         j
+    }
+}
+
+/// The kinematics plato-world reads from the quadrotor state `x`.
+fn kinematics(x: &SVector<f64, 13>) -> Kinematics {
+    Kinematics {
+        position: quadrotor::position(x),
+        orientation: quadrotor::orientation(x),
+        linear_velocity: quadrotor::velocity(x),
+        angular_velocity: quadrotor::angular_velocity(x),
     }
 }
 

@@ -6,7 +6,7 @@ use plato_dynamics::{Dynamics, Quadrotor, quadrotor};
 use plato_ilqg::{Cost, StageExpansion, TerminalExpansion};
 use plato_quadrotor::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 use plato_world::prelude::*;
-use plato_world::{Forest, ForestConfig, Obstacle, Scene};
+use plato_world::{ForestConfig, Obstacle, Scene, World};
 use proptest::prelude::*;
 
 use crate::strategies::{flight_state, forest_seed, motor_speeds};
@@ -14,8 +14,8 @@ use crate::strategies::{flight_state, forest_seed, motor_speeds};
 type State = SVector<f64, 13>;
 type Tangent = SVector<f64, 12>;
 
-fn forest(seed: u64, x: f64) -> Forest {
-    let mut f = Forest::new(ForestConfig {
+fn forest(seed: u64, x: f64) -> World {
+    let mut f = World::new(ForestConfig {
         seed,
         ..ForestConfig::default()
     })
@@ -206,7 +206,7 @@ fn check_expansion(seed: u64, x: State, u: SVector<f64, 4>) -> Result<(), TestCa
 
 /// A position at clearance `clearance` (m, sphere surface to bark) from a
 /// tree near `x`, in direction `angle` around it, at height `z`.
-fn near_tree(scene: &Forest, x: f64, angle: f64, clearance: f64, z: f64) -> Option<Vector3<f64>> {
+fn near_tree(scene: &World, x: f64, angle: f64, clearance: f64, z: f64) -> Option<Vector3<f64>> {
     let trees = scene.obstacles_in(x - 3.0, x + 3.0);
     let tree = trees.iter().find_map(|o| match o {
         Obstacle::Cylinder(c) => Some(*c),
@@ -325,7 +325,7 @@ fn non_finite_states_never_give_nan() {
 
 #[test]
 fn target_velocity_follows_the_canyon_and_centres() {
-    let mut canyon = plato_world::Canyon::new(plato_world::CanyonConfig {
+    let mut canyon = plato_world::World::new(plato_world::CanyonConfig {
         seed: 4,
         ..Default::default()
     })

@@ -4,7 +4,7 @@ use nalgebra::SVector;
 use plato_dynamics::{Dynamics, Quadrotor};
 use plato_quadrotor::{LocalMapConfig, ObservationKind, QuadrotorObservation};
 use plato_world::prelude::*;
-use plato_world::{Forest, ForestConfig, LaserConfig, ProprioceptiveNoise, Scene, SensorConfig};
+use plato_world::{ForestConfig, LaserConfig, ProprioceptiveNoise, Scene, SensorConfig, World};
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -24,7 +24,7 @@ proptest! {
     #[test]
     fn state_jacobian_matches_finite_differences(x in flight_state(), full in any::<bool>()) {
         let quad = Quadrotor::hummingbird();
-        let mut scene = Forest::new(ForestConfig { seed: 1, ..ForestConfig::default() }).unwrap();
+        let mut scene = World::new(ForestConfig { seed: 1, ..ForestConfig::default() }).unwrap();
         scene.advance(&nalgebra::Vector3::new(x[0], 0.0, 1.0));
         let kind = if full {
             ObservationKind::FullState(LocalMapConfig::default())

@@ -5,8 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{WorldError, check_range};
 use crate::geometry::{Obstacle, WallBox};
-use crate::scene::{StreamingConfig, TrackPoint};
-use crate::track::{Layout, Streamer, mix, unit_f64};
+use crate::hash::{mix, unit_f64};
+use crate::scene::TrackPoint;
+use crate::streaming::StreamingConfig;
 
 /// Largest number of segments of a canyon's centre line, counted from the
 /// first lead-in segment (2,097,152: about 1.05e6 m at the default 0.5 m
@@ -196,6 +197,12 @@ struct SegmentView {
 }
 
 impl CanyonGen {
+    /// The endless canyon of `cfg` (seed `cfg.seed`), its first random
+    /// segment at the origin.
+    pub fn endless(cfg: &CanyonConfig) -> Self {
+        Self::new(cfg, cfg.seed, Vector2::zeros(), cfg.lead_in, f64::INFINITY)
+    }
+
     /// `start` is the joint of segment 0 (the first random one);
     /// `lead_in` metres of straight segments precede it.
     pub fn new(
@@ -385,34 +392,5 @@ impl CanyonGen {
             y: last.c.y,
             heading: 0.0,
         })
-    }
-}
-
-/// An endless canyon along +x (see [`CanyonConfig`]).
-#[derive(Debug, Clone)]
-pub struct Canyon {
-    pub(crate) inner: Streamer,
-    config: CanyonConfig,
-}
-
-impl Canyon {
-    /// Validates `config` and creates the canyon; obstacles are streamed
-    /// around x = 0 until [`crate::Track::advance`] is called.
-    pub fn new(config: CanyonConfig) -> Result<Self, WorldError> {
-        config.validate()?;
-        let generator = CanyonGen::new(
-            &config,
-            config.seed,
-            Vector2::zeros(),
-            config.lead_in,
-            f64::INFINITY,
-        );
-        let inner = Streamer::new(Layout::Canyon(Box::new(generator)), config.streaming);
-        Ok(Self { inner, config })
-    }
-
-    /// The configuration.
-    pub fn config(&self) -> &CanyonConfig {
-        &self.config
     }
 }

@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{WorldError, check_non_negative, check_range};
 use crate::geometry::{Obstacle, VerticalCylinder};
-use crate::scene::StreamingConfig;
-use crate::track::{Layout, Streamer, mix};
+use crate::hash::mix;
+use crate::streaming::StreamingConfig;
 
 /// Ratio (mean nearest-neighbour distance) / (minimum spacing) of the
 /// forest's point process (random sequential adsorption with
@@ -45,7 +45,7 @@ pub struct ForestConfig {
     pub height: f64,
     /// No tree centre lies at x < `start_clearance` (m), default 5
     /// (also applied before the end of a forest section in
-    /// [`crate::Switching`]).
+    /// a switching world, see [`crate::SwitchingConfig`]).
     pub start_clearance: f64,
     /// Seed of the generator.
     pub seed: u64,
@@ -146,6 +146,12 @@ pub(crate) struct ForestGen {
 }
 
 impl ForestGen {
+    /// The endless forest of `cfg` (seed `cfg.seed`), its band centred on
+    /// y = 0 from x = 0.
+    pub fn endless(cfg: &ForestConfig) -> Self {
+        Self::new(cfg, cfg.seed, 0.0, 0.0, f64::INFINITY)
+    }
+
     pub fn new(cfg: &ForestConfig, seed: u64, x_start: f64, y_offset: f64, length: f64) -> Self {
         let min_spacing = cfg.min_spacing();
         let tile_length = TILE_LENGTH_IN_SPACINGS * min_spacing;
@@ -244,29 +250,5 @@ impl ForestGen {
                 }
             }
         }
-    }
-}
-
-/// An endless forest along +x (see [`ForestConfig`]); the track's centre
-/// line is y = 0.
-#[derive(Debug, Clone)]
-pub struct Forest {
-    pub(crate) inner: Streamer,
-    config: ForestConfig,
-}
-
-impl Forest {
-    /// Validates `config` and creates the forest; obstacles are streamed
-    /// around x = 0 until [`crate::Track::advance`] is called.
-    pub fn new(config: ForestConfig) -> Result<Self, WorldError> {
-        config.validate()?;
-        let generator = ForestGen::new(&config, config.seed, 0.0, 0.0, f64::INFINITY);
-        let inner = Streamer::new(Layout::Forest(generator), config.streaming);
-        Ok(Self { inner, config })
-    }
-
-    /// The configuration.
-    pub fn config(&self) -> &ForestConfig {
-        &self.config
     }
 }

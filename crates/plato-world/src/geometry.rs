@@ -15,7 +15,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::scene::RayHit;
+use crate::ray::{Ray, RayHit};
 
 /// A solid vertical cylinder standing on the ground: axis through
 /// `(x, y)`, occupying `z` in `[0, height]`. Units: metres.
@@ -85,16 +85,12 @@ impl VerticalCylinder {
         )
     }
 
-    /// Closest ray hit with the solid cylinder within `max_distance` (m).
-    /// `direction` must be unit length. A ray starting inside reports
-    /// distance 0 with normal `-direction`.
+    /// Closest hit of the segment of `ray` (unit direction) with the solid
+    /// cylinder. A ray starting inside reports distance 0 with normal
+    /// `-direction`.
     #[inline]
-    pub fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
+    pub fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
+        let (origin, direction) = (&ray.origin, &ray.direction);
         let ox = origin.x - self.x;
         let oy = origin.y - self.y;
         let (dx, dy) = (direction.x, direction.y);
@@ -128,12 +124,9 @@ impl VerticalCylinder {
             return None;
         }
         if t_enter < 0.0 {
-            return Some(RayHit {
-                distance: 0.0,
-                normal: -direction,
-            });
+            return Some(RayHit::inside(ray));
         }
-        if t_enter > max_distance {
+        if t_enter > ray.max_distance {
             return None;
         }
         let normal = if t0r >= t0z {
@@ -219,30 +212,19 @@ impl WallBox {
         ]
     }
 
-    /// Closest ray hit with the solid box within `max_distance` (m).
-    /// `direction` must be unit length. A ray starting inside reports
-    /// distance 0 with normal `-direction`.
+    /// Closest hit of the segment of `ray` (unit direction) with the solid
+    /// box. A ray starting inside reports distance 0 with normal
+    /// `-direction`.
     #[inline]
-    pub fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
+    pub fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
         let (c, s) = self.axes();
-        self.cast_ray_cs(c, s, origin, direction, max_distance)
+        self.cast_ray_cs(c, s, ray)
     }
 
     /// [`Self::cast_ray`] with `(cos yaw, sin yaw)` precomputed.
     #[inline]
-    pub(crate) fn cast_ray_cs(
-        &self,
-        c: f64,
-        s: f64,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
+    pub(crate) fn cast_ray_cs(&self, c: f64, s: f64, ray: &Ray) -> Option<RayHit> {
+        let (origin, direction) = (&ray.origin, &ray.direction);
         let px = origin.x - self.centre.x;
         let py = origin.y - self.centre.y;
         // World -> box frame: rotate by -yaw.
@@ -259,12 +241,9 @@ impl WallBox {
             return None;
         }
         if t_enter < 0.0 {
-            return Some(RayHit {
-                distance: 0.0,
-                normal: -direction,
-            });
+            return Some(RayHit::inside(ray));
         }
-        if t_enter > max_distance {
+        if t_enter > ray.max_distance {
             return None;
         }
         let normal = if t_enter == t0x {
@@ -352,17 +331,12 @@ impl Obstacle {
         }
     }
 
-    /// Closest ray hit within `max_distance` (m); `direction` unit length.
+    /// Closest hit of the segment of `ray` (unit direction).
     #[inline]
-    pub fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
+    pub fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
         match self {
-            Obstacle::Cylinder(c) => c.cast_ray(origin, direction, max_distance),
-            Obstacle::Wall(w) => w.cast_ray(origin, direction, max_distance),
+            Obstacle::Cylinder(c) => c.cast_ray(ray),
+            Obstacle::Wall(w) => w.cast_ray(ray),
         }
     }
 

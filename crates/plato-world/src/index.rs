@@ -7,10 +7,11 @@ use std::cell::Cell;
 
 use parry3d::math::Vec3;
 use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhNode, TraversalAction};
-use parry3d::query::Ray;
+use parry3d::query::Ray as ParryRay;
 
 use crate::geometry::Obstacle;
-use crate::scene::{Geometry, RayHit, SignedDistance};
+use crate::ray::{Ray, RayFan, RayHit};
+use crate::scene::{Geometry, SignedDistance};
 
 /// Outward inflation (m) of every leaf AABB stored in `f32`. Local
 /// coordinates stay within a few hundred metres of the origin, where the
@@ -24,7 +25,7 @@ pub const AABB_MARGIN: f64 = 1e-3;
 /// to a local origin (floating origin) and inflated by [`AABB_MARGIN`]; its
 /// traversals (best-first `cast_ray` / `find_best`, depth-first `traverse`;
 /// no allocation) decide which obstacles to visit. Leaves are tested with
-/// the exact analytic `f64` routines of [`crate::geometry`] and the best
+/// the exact analytic `f64` routines of [`Obstacle`] and the best
 /// result is tracked in `f64`. The ground plane z = 0 is handled
 /// analytically and is part of every query. The scenes use one per streamed
 /// window; it is public for static obstacle sets, and implements
@@ -157,18 +158,12 @@ impl ObstacleIndex {
 
     /// Exact ray test of obstacle `i`.
     #[inline(always)]
-    fn leaf_ray(
-        &self,
-        i: usize,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
+    fn leaf_ray(&self, i: usize, ray: &Ray) -> Option<RayHit> {
         match &self.obstacles[i] {
-            Obstacle::Cylinder(c) => c.cast_ray(origin, direction, max_distance),
+            Obstacle::Cylinder(c) => c.cast_ray(ray),
             Obstacle::Wall(w) => {
                 let [c, s] = self.trig[i];
-                w.cast_ray_cs(c, s, origin, direction, max_distance)
+                w.cast_ray_cs(c, s, ray)
             }
         }
     }
@@ -282,33 +277,26 @@ impl ObstacleIndex {
     /// parry's best-first [`Bvh::cast_ray`] (SIMD `f32` slab tests on the
     /// inflated boxes) drives the search; every leaf is tested with the exact
     /// `f64` routine and the closest `f64` hit is kept.
-    pub fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
+    pub fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
+        let (origin, direction) = (&ray.origin, &ray.direction);
         let finite = origin.iter().chain(direction.iter()).all(|v| v.is_finite());
-        if !finite || max_distance.is_nan() || max_distance < 0.0 {
+        if !finite || ray.max_distance.is_nan() || ray.max_distance < 0.0 {
             return None;
         }
         if origin.z <= 0.0 {
-            return Some(RayHit {
-                distance: 0.0,
-                normal: -direction,
-            });
+            return Some(RayHit::inside(ray));
         }
-        let (best_t, best) = ground_hit(origin, direction, max_distance);
+        let (best_t, best) = ground_hit(ray);
         let best = Cell::new((best_t, best));
         let p = self.local(origin);
-        let ray = Ray::new(
+        let parry_ray = ParryRay::new(
             Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
             Vec3::new(direction.x as f32, direction.y as f32, direction.z as f32),
         );
         let max_f32 = ((best_t.min(1e30)) as f32) * (1.0 + 1e-6) + 1e-4;
-        let _ = self.bvh.cast_ray(&ray, max_f32, |leaf, _| {
+        let _ = self.bvh.cast_ray(&parry_ray, max_f32, |leaf, _| {
             let (bt, b) = best.get();
-            let h = self.leaf_ray(leaf as usize, origin, direction, bt)?;
+            let h = self.leaf_ray(leaf as usize, &Ray::new(*origin, *direction, bt))?;
             if b.is_none() || h.distance < bt {
                 best.set((h.distance, Some(h)));
             }
@@ -317,7 +305,7 @@ impl ObstacleIndex {
         best.get().1
     }
 
-    /// Casts several rays from one origin (see [`crate::Geometry::cast_rays`]).
+    /// Casts every ray of a fan (see [`crate::Geometry::cast_rays`]).
     ///
     /// One traversal gathers the obstacles whose boxes meet the bounding box
     /// of all ray segments (at most [`BATCH_CANDIDATES`], else the rays are
@@ -325,27 +313,53 @@ impl ObstacleIndex {
     /// distance; each ray then tests them in that order with a bounding-
     /// circle rejection and the exact `f64` routine, stopping once the
     /// remaining candidates are beyond its closest hit. No allocation.
-    pub fn cast_rays(
-        &self,
-        origin: &Vector3<f64>,
-        directions: &[Vector3<f64>],
-        max_distance: f64,
-        out: &mut [Option<RayHit>],
-    ) {
-        let n_rays = directions.len().min(out.len());
+    pub fn cast_rays(&self, fan: &RayFan<'_>, out: &mut [Option<RayHit>]) {
+        let origin = &fan.origin;
         let finite = origin.iter().all(|v| v.is_finite());
+        let max_distance = fan.max_distance;
         if !finite || max_distance.is_nan() || max_distance < 0.0 || origin.z <= 0.0 {
-            for (d, o) in directions.iter().zip(out.iter_mut()) {
-                *o = self.cast_ray(origin, d, max_distance);
-            }
-            return;
+            return self.cast_one_by_one(fan, out);
         }
+        let mut cand = [Candidate::default(); BATCH_CANDIDATES];
+        let Some(n) = self.gather_candidates(fan, out.len(), &mut cand) else {
+            return self.cast_one_by_one(fan, out);
+        };
+        let cand = &mut cand[..n];
+        cand.sort_unstable_by(|a, b| a.near.total_cmp(&b.near));
+        for (d, o) in fan.directions.iter().zip(out.iter_mut()) {
+            *o = if d.iter().all(|v| v.is_finite()) {
+                self.cast_among(cand, &fan.ray(d))
+            } else {
+                None
+            };
+        }
+    }
+
+    /// [`ObstacleIndex::cast_ray`] of each ray of the fan.
+    fn cast_one_by_one(&self, fan: &RayFan<'_>, out: &mut [Option<RayHit>]) {
+        for (ray, o) in fan.rays().zip(out.iter_mut()) {
+            *o = self.cast_ray(&ray);
+        }
+    }
+
+    /// Writes into `cand` the obstacles whose boxes meet the bounding box of
+    /// the first `n_out` segments of the fan (origin finite and above the
+    /// ground), with the lower bound of their horizontal distance; returns
+    /// their number, or `None` beyond [`BATCH_CANDIDATES`].
+    fn gather_candidates(
+        &self,
+        fan: &RayFan<'_>,
+        n_out: usize,
+        cand: &mut [Candidate; BATCH_CANDIDATES],
+    ) -> Option<usize> {
+        let origin = &fan.origin;
+        let n_rays = fan.directions.len().min(n_out);
         // Bounding box of all segments (local frame), clipped at the ground.
         let p = self.local(origin);
         let mut lo = p;
         let mut hi = p;
-        for d in &directions[..n_rays] {
-            let (t, _) = ground_hit(origin, d, max_distance);
+        for d in &fan.directions[..n_rays] {
+            let (t, _) = ground_hit(&fan.ray(d));
             let t = if t.is_finite() { t } else { 0.0 };
             for k in 0..3 {
                 let e = p[k] + d[k] * t;
@@ -353,7 +367,6 @@ impl ObstacleIndex {
                 hi[k] = hi[k].max(e);
             }
         }
-        let mut cand = [Candidate::default(); BATCH_CANDIDATES];
         let mut n = 0;
         let mut overflow = false;
         let circles = &self.circles;
@@ -375,41 +388,36 @@ impl ObstacleIndex {
             }
             TraversalAction::Continue
         });
-        if overflow {
-            for (d, o) in directions.iter().zip(out.iter_mut()) {
-                *o = self.cast_ray(origin, d, max_distance);
+        (!overflow).then_some(n)
+    }
+
+    /// Closest hit of `ray` (finite, origin above the ground) among the
+    /// sorted candidates `cand` and the ground.
+    #[inline]
+    fn cast_among(&self, cand: &[Candidate], ray: &Ray) -> Option<RayHit> {
+        let (origin, d) = (&ray.origin, &ray.direction);
+        let (mut best_t, mut best) = ground_hit(ray);
+        let a = (d.x * d.x + d.y * d.y).sqrt();
+        for c in cand {
+            if c.near > best_t * a + 1e-9 {
+                break;
             }
-            return;
-        }
-        let cand = &mut cand[..n];
-        cand.sort_unstable_by(|a, b| a.near.total_cmp(&b.near));
-        for (d, o) in directions.iter().zip(out.iter_mut()) {
-            if !d.iter().all(|v| v.is_finite()) {
-                *o = None;
+            let circle = self.circles[c.index as usize];
+            let rx = circle[0] - origin.x;
+            let ry = circle[1] - origin.y;
+            let reach = circle[2] * a;
+            if (rx * d.y - ry * d.x).abs() > reach || rx * d.x + ry * d.y < -reach {
                 continue;
             }
-            let (mut best_t, mut best) = ground_hit(origin, d, max_distance);
-            let a = (d.x * d.x + d.y * d.y).sqrt();
-            for c in cand.iter() {
-                if c.near > best_t * a + 1e-9 {
-                    break;
-                }
-                let circle = circles[c.index as usize];
-                let rx = circle[0] - origin.x;
-                let ry = circle[1] - origin.y;
-                let reach = circle[2] * a;
-                if (rx * d.y - ry * d.x).abs() > reach || rx * d.x + ry * d.y < -reach {
-                    continue;
-                }
-                if let Some(h) = self.leaf_ray(c.index as usize, origin, d, best_t)
-                    && (best.is_none() || h.distance < best_t)
-                {
-                    best_t = h.distance;
-                    best = Some(h);
-                }
+            let shortened = Ray::new(*origin, *d, best_t);
+            if let Some(h) = self.leaf_ray(c.index as usize, &shortened)
+                && (best.is_none() || h.distance < best_t)
+            {
+                best_t = h.distance;
+                best = Some(h);
             }
-            *o = best;
         }
+        best
     }
 }
 
@@ -418,23 +426,12 @@ impl Geometry for ObstacleIndex {
         ObstacleIndex::signed_distance(self, centre, radius)
     }
 
-    fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
-        ObstacleIndex::cast_ray(self, origin, direction, max_distance)
+    fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
+        ObstacleIndex::cast_ray(self, ray)
     }
 
-    fn cast_rays(
-        &self,
-        origin: &Vector3<f64>,
-        directions: &[Vector3<f64>],
-        max_distance: f64,
-        out: &mut [Option<RayHit>],
-    ) {
-        ObstacleIndex::cast_rays(self, origin, directions, max_distance, out)
+    fn cast_rays(&self, fan: &RayFan<'_>, out: &mut [Option<RayHit>]) {
+        ObstacleIndex::cast_rays(self, fan, out)
     }
 
     fn collides(&self, centre: &Vector3<f64>, radius: f64) -> bool {
@@ -445,11 +442,8 @@ impl Geometry for ObstacleIndex {
 /// The ground hit of a ray starting above the ground: `(t, hit)` with
 /// `t = max_distance` and no hit when the ground is not reached.
 #[inline(always)]
-fn ground_hit(
-    origin: &Vector3<f64>,
-    direction: &Vector3<f64>,
-    max_distance: f64,
-) -> (f64, Option<RayHit>) {
+fn ground_hit(ray: &Ray) -> (f64, Option<RayHit>) {
+    let (origin, direction, max_distance) = (&ray.origin, &ray.direction, ray.max_distance);
     if direction.z < 0.0 {
         let t = -origin.z / direction.z;
         if t <= max_distance {

@@ -5,28 +5,32 @@
 //! distance with gradient, collision) and the sensors a learned policy sees
 //! (a laser fan and a low-resolution camera).
 //!
-//! Scope: three worlds ([`Forest`], [`Canyon`], [`Switching`]) behind the
-//! object-safe [`Scene`] trait; [`Sensor`]s ([`Laser`], [`Camera`]) and the
-//! [`ObservationBuilder`] over the open geometric core [`Geometry`];
-//! pictures ([`svg::top_down`], [`camera_frame_pgm`]). Not in scope:
-//! dynamics, costs, learning.
+//! Scope: one streamed world type, [`World`], with three layouts (a forest,
+//! a canyon, their alternation: [`WorldConfig`]) behind the object-safe
+//! [`Scene`] trait; [`Sensor`]s ([`Laser`], [`Camera`]) and the
+//! [`ObservationBuilder`] over the open geometric core [`Geometry`]; the
+//! proprioceptive layout and its Jacobian ([`Proprioception`]); pictures
+//! ([`svg::top_down`], [`camera_frame_pgm`]). Not in scope: dynamics,
+//! costs, learning.
 //!
 //! ## Traits
 //!
 //! - [`Geometry`], the open core: [`Geometry::signed_distance`] of a
-//!   sphere and [`Geometry::cast_ray`] are required;
-//!   [`Geometry::cast_rays`] (batched), [`Geometry::collides`] (from the
-//!   signed distance) and [`Geometry::coverage`] (all of space) have
-//!   defaults. The sensors and the observation builder take
-//!   `&dyn Geometry`, so any shape works (example below).
+//!   sphere and [`Geometry::cast_ray`] of a [`Ray`] are required;
+//!   [`Geometry::cast_rays`] (a [`RayFan`]), [`Geometry::collides`] (from
+//!   the signed distance) and [`Geometry::coverage`] (a [`Coverage`] box,
+//!   all of space by default) have defaults. The sensors and the
+//!   observation builder take `&dyn Geometry`, so any shape works (example
+//!   below).
 //! - [`Track`]: an endless world along +x streamed around the vehicle
-//!   ([`Track::advance`], [`Track::streamed_range`], [`Track::track_point`],
+//!   ([`Track::advance`], [`Track::window`], [`Track::track_point`],
 //!   [`Track::free_position`]).
 //! - [`ObstacleListing`]: the obstacles as the closed [`Obstacle`] enum
 //!   (pictures, oracle maps).
-//! - [`Scene`]: `Geometry + Track + ObstacleListing`, blanket-implemented.
-//!   Methods of all three can be called on `&dyn Scene` / `Box<dyn Scene>`
-//!   without imports; on concrete types, `use plato_world::prelude::*;`.
+//! - [`Scene`]: `Geometry + Track + ObstacleListing`, blanket-implemented
+//!   ([`World`] is one). Methods of all three can be called on `&dyn Scene`
+//!   / `Box<dyn Scene>` without imports; on concrete types,
+//!   `use plato_world::prelude::*;`.
 //!
 //! ## Conventions
 //!
@@ -45,16 +49,19 @@
 //! Obstacles are generated from the seed only: the forest per tile from
 //! `(seed, tile index)` with a canonical cross-tile rule, the canyon
 //! sequentially (segment k from segment k-1, with the random increment of
-//! segment k a hash of `(seed, k)`). The same seed gives the same obstacles
-//! whatever the query order or advance pattern. [`Track::advance`] keeps the
-//! window `[x - behind, x + ahead]` (default 10 m / 40 m, see
-//! [`StreamingConfig`]) indexed and drops the rest.
+//! segment k a hash of `(seed, k)`), the switching world's canyon sections
+//! chained through their exit points. The same seed gives the same
+//! obstacles whatever the query order or advance pattern. [`Track::advance`]
+//! keeps the window `[x - behind, x + ahead]` (default 10 m / 40 m, see
+//! [`StreamingConfig`]; the [`StreamedWindow`]) indexed and drops the rest.
+//! The canyon is long but finite, so that a query costs bounded work
+//! wherever it is: it ends after [`MAX_CANYON_SEGMENTS`] segments.
 //!
 //! ## Sensors and the streamed window
 //!
 //! A ray leaving the streamed window would silently miss the obstacles
 //! beyond it, so the window is exposed to the sensors as
-//! [`Geometry::coverage`] (`x` in [`Track::streamed_range`], unbounded in y
+//! [`Geometry::coverage`] (`x` in [`Track::window`], unbounded in y
 //! and z) and every reading checks its whole ray fan, at full range from
 //! the current pose, against it: [`Sensor::sense`] and
 //! [`ObservationBuilder::build`] return [`WorldError::BeyondCoverage`]
@@ -68,23 +75,22 @@
 //! in every orientation (e.g. a 360° laser of up to 10 m under the default
 //! 10 m / 40 m window). A sensor longer than `behind` (the default camera:
 //! 20 m) is fine looking forward but is refused when it turns to look more
-//! than `behind` back. [`ObservationBuilder::ignore_coverage`] reads
-//! without the check (obstacles beyond the window are then missed, as
-//! before the check existed); it is there to reproduce recorded runs.
+//! than `behind` back.
 //!
 //! ## What parry3d does and what is analytic
 //!
 //! parry3d 0.31 works in `f32` (glam). It provides the broad phase only: a
 //! [`parry3d::partitioning::Bvh`] over one AABB per obstacle, stored
 //! relative to a local origin at the streamed window's centre (floating
-//! origin) and inflated by [`index::AABB_MARGIN`] (1 mm, far above the
+//! origin) and inflated by [`AABB_MARGIN`] (1 mm, far above the
 //! `f32` spacing of local coordinates). Single rays use its best-first
 //! `Bvh::cast_ray` (SIMD slab tests), signed distances its best-first
 //! `Bvh::find_best` bounded by the ground distance; collision tests, the
 //! candidate gathering of [`Geometry::cast_rays`] (used by the sensors: one
 //! traversal per fan, then per-ray culling by bounding circles) and the
 //! penetration case use its allocation-free depth-first `Bvh::traverse`.
-//! Every leaf test is an exact analytic `f64` routine ([`geometry`]):
+//! Every leaf test is an exact analytic `f64` routine (the methods of
+//! [`Obstacle`], [`VerticalCylinder`] and [`WallBox`]):
 //! ray–vertical-cylinder (quadratic in the horizontal plane intersected with
 //! the slab `0 <= z <= height`), ray–box (slab method in the box frame),
 //! point–cylinder and point–box signed distance with gradient; the ground
@@ -105,10 +111,10 @@
 //! ```
 //! use nalgebra::{UnitQuaternion, Vector3};
 //! use plato_world::prelude::*;
-//! use plato_world::{Forest, ForestConfig, Kinematics, Laser, LaserConfig, ObservationBuilder};
+//! use plato_world::{ForestConfig, Kinematics, Laser, LaserConfig, ObservationBuilder, World};
 //! use rand::SeedableRng;
 //!
-//! let mut forest = Forest::new(ForestConfig { seed: 7, ..Default::default() }).unwrap();
+//! let mut forest = World::new(ForestConfig { seed: 7, ..Default::default() }).unwrap();
 //! // A safe start at x = 1 m, 1.5 m high, 0.5 m from every obstacle.
 //! let start = forest.free_position(1.0, 1.5, 0.5).unwrap();
 //! forest.advance(&start);
@@ -119,7 +125,7 @@
 //! assert_eq!(obs.dim(), 40);
 //! // The default window (10 m behind, 40 m ahead) covers the 5 m laser in
 //! // every orientation.
-//! forest.config().streaming.check_sensor_range(obs.sensor().max_range()).unwrap();
+//! forest.config().streaming().check_sensor_range(obs.sensor().max_range()).unwrap();
 //! let state = Kinematics {
 //!     position: start,
 //!     orientation: UnitQuaternion::identity(),
@@ -141,7 +147,7 @@
 //! ```
 //! use nalgebra::{UnitQuaternion, Vector3};
 //! use plato_world::prelude::*;
-//! use plato_world::{Laser, LaserConfig, RayHit, SignedDistance};
+//! use plato_world::{Laser, LaserConfig, Ray, RayHit, SignedDistance};
 //! use rand::SeedableRng;
 //!
 //! /// Discs `(x, y, radius)` in the horizontal plane (m).
@@ -160,7 +166,8 @@
 //!         best
 //!     }
 //!
-//!     fn cast_ray(&self, o: &Vector3<f64>, d: &Vector3<f64>, max: f64) -> Option<RayHit> {
+//!     fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
+//!         let (o, d) = (&ray.origin, &ray.direction);
 //!         let mut best: Option<RayHit> = None;
 //!         for &[x, y, r] in &self.0 {
 //!             // |o + t d - centre|^2 = r^2 in the horizontal plane.
@@ -172,8 +179,8 @@
 //!                 continue;
 //!             }
 //!             let t = (-b - disc.sqrt()) / a;
-//!             if (0.0..=max).contains(&t) && best.is_none_or(|h| t < h.distance) {
-//!                 let p = o + d * t;
+//!             if (0.0..=ray.max_distance).contains(&t) && best.is_none_or(|h| t < h.distance) {
+//!                 let p = ray.at(t);
 //!                 let normal = Vector3::new(p.x - x, p.y - y, 0.0) / r;
 //!                 best = Some(RayHit { distance: t, normal });
 //!             }
@@ -194,34 +201,41 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod canyon;
-pub mod error;
-pub mod forest;
-pub mod geometry;
-pub mod index;
-pub mod observation;
-pub mod pictures;
-pub mod scene;
-pub mod sensors;
-pub mod switching;
-mod track;
+mod canyon;
+mod coverage;
+mod error;
+mod forest;
+mod geometry;
+mod hash;
+mod index;
+mod layout;
+mod observation;
+mod pictures;
+mod proprioception;
+mod ray;
+mod scene;
+mod sensors;
+mod streaming;
+mod switching;
+mod world;
 
-pub use canyon::{Canyon, CanyonConfig, MAX_CANYON_SEGMENTS};
+pub use canyon::{CanyonConfig, MAX_CANYON_SEGMENTS};
+pub use coverage::{Coverage, StreamedWindow};
 pub use error::WorldError;
-pub use forest::{Forest, ForestConfig};
+pub use forest::{ForestConfig, RSA_ATTEMPTS_PER_AREA, SPACING_RATIO, TILE_LENGTH_IN_SPACINGS};
 pub use geometry::{Obstacle, VerticalCylinder, WallBox};
-pub use index::ObstacleIndex;
-pub use observation::{Kinematics, ObservationBuilder, PROPRIOCEPTIVE_DIM, ProprioceptiveNoise};
+pub use index::{AABB_MARGIN, BATCH_CANDIDATES, ObstacleIndex};
+pub use observation::ObservationBuilder;
 pub use pictures::{camera_frame_pgm, svg};
-pub use scene::{
-    Geometry, ObstacleListing, RayHit, Scene, SignedDistance, StreamingConfig, Track, TrackPoint,
-};
+pub use proprioception::{Kinematics, Proprioception, ProprioceptiveNoise};
+pub use ray::{Ray, RayFan, RayHit};
+pub use scene::{Geometry, ObstacleListing, Scene, SignedDistance, Track, TrackPoint};
 pub use sensors::{
     AnySensor, Camera, CameraConfig, Laser, LaserConfig, Sensor, SensorConfig, gaussian,
 };
-pub use switching::{Switching, SwitchingConfig};
-
-use serde::{Deserialize, Serialize};
+pub use streaming::StreamingConfig;
+pub use switching::SwitchingConfig;
+pub use world::{World, WorldConfig};
 
 /// The traits whose methods are called on concrete worlds and sensors:
 /// `use plato_world::prelude::*;`. (On `&dyn Scene` and `Box<dyn Scene>`
@@ -230,30 +244,4 @@ use serde::{Deserialize, Serialize};
 pub mod prelude {
     pub use crate::scene::{Geometry, ObstacleListing, Scene, Track};
     pub use crate::sensors::Sensor;
-}
-
-track::impl_scene!(Forest);
-track::impl_scene!(Canyon);
-track::impl_scene!(Switching);
-
-/// Any of the three worlds, as configuration (serde-friendly).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum WorldConfig {
-    /// A forest.
-    Forest(ForestConfig),
-    /// A canyon.
-    Canyon(CanyonConfig),
-    /// Canyon / forest alternation.
-    Switching(SwitchingConfig),
-}
-
-impl WorldConfig {
-    /// Validates and builds the world.
-    pub fn build(&self) -> Result<Box<dyn Scene + Send + Sync>, WorldError> {
-        Ok(match self {
-            WorldConfig::Forest(c) => Box::new(Forest::new(*c)?),
-            WorldConfig::Canyon(c) => Box::new(Canyon::new(*c)?),
-            WorldConfig::Switching(c) => Box::new(Switching::new(*c)?),
-        })
-    }
 }

@@ -27,29 +27,8 @@ pub mod svg {
         trajectory: &[Vector3<f64>],
         crashes: &[Vector3<f64>],
     ) -> String {
-        let (mut x0, mut x1) = x_range;
-        if !(x0.is_finite() && x1.is_finite()) {
-            x0 = 0.0;
-            x1 = 10.0;
-        }
-        if x1 < x0 {
-            std::mem::swap(&mut x0, &mut x1);
-        }
-        x1 = x1.min(x0 + 1e5).max(x0 + 1e-3);
+        let (x0, x1) = drawn_range(x_range);
         let obstacles = scene.obstacles_in(x0, x1);
-        let mut y0 = f64::INFINITY;
-        let mut y1 = f64::NEG_INFINITY;
-        for o in &obstacles {
-            let (lo, hi) = o.aabb();
-            y0 = y0.min(lo[1]);
-            y1 = y1.max(hi[1]);
-        }
-        for p in trajectory.iter().chain(crashes) {
-            if p.y.is_finite() {
-                y0 = y0.min(p.y);
-                y1 = y1.max(p.y);
-            }
-        }
         let n_line = ((x1 - x0).ceil() as usize).clamp(2, 100_000);
         let centre: Vec<(f64, f64)> = (0..=n_line)
             .map(|i| {
@@ -57,81 +36,139 @@ pub mod svg {
                 (x, scene.track_point(x).y)
             })
             .collect();
-        for &(_, y) in &centre {
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-        }
-        if !(y0.is_finite() && y1.is_finite()) {
-            y0 = -5.0;
-            y1 = 5.0;
-        }
-        y0 -= 2.0;
-        y1 += 2.0;
-        let s = PIXELS_PER_METRE;
-        let w = (x1 - x0) * s;
-        let h = (y1 - y0) * s;
-        let px = |x: f64| (x - x0) * s;
-        let py = |y: f64| (y1 - y) * s;
-        let mut out = String::new();
-        let _ = writeln!(
-            out,
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.1}" height="{h:.1}" viewBox="0 0 {w:.1} {h:.1}">"#
-        );
-        let _ = writeln!(
-            out,
-            r##"<rect x="0" y="0" width="{w:.1}" height="{h:.1}" fill="#f4f1e8"/>"##
-        );
+        let ys = obstacles
+            .iter()
+            .flat_map(|o| {
+                let (lo, hi) = o.aabb();
+                [lo[1], hi[1]]
+            })
+            .chain(trajectory.iter().chain(crashes).map(|p| p.y))
+            .chain(centre.iter().map(|&(_, y)| y));
+        let frame = Frame::fit(x0, x1, ys);
+        let mut out = frame.header();
         for o in &obstacles {
+            frame.obstacle(&mut out, o);
+        }
+        let _ = writeln!(
+            out,
+            r##"<polyline points="{}" fill="none" stroke="#999999" stroke-width="1" stroke-dasharray="4 4"/>"##,
+            frame.points(centre.iter().copied())
+        );
+        let drawable = |p: &&Vector3<f64>| p.x.is_finite() && p.y.is_finite();
+        if trajectory.iter().filter(drawable).count() >= 2 {
+            let traj = trajectory.iter().filter(drawable).map(|p| (p.x, p.y));
+            let _ = writeln!(
+                out,
+                r##"<polyline points="{}" fill="none" stroke="#1f5fbf" stroke-width="1.5"/>"##,
+                frame.points(traj)
+            );
+        }
+        for p in crashes.iter().filter(drawable) {
+            frame.cross(&mut out, p);
+        }
+        out.push_str("</svg>\n");
+        out
+    }
+
+    /// The x range drawn for a requested one: finite (0..10 m otherwise),
+    /// ordered, at least 1 mm and at most 1e5 m long.
+    fn drawn_range((mut x0, mut x1): (f64, f64)) -> (f64, f64) {
+        if !(x0.is_finite() && x1.is_finite()) {
+            x0 = 0.0;
+            x1 = 10.0;
+        }
+        if x1 < x0 {
+            std::mem::swap(&mut x0, &mut x1);
+        }
+        (x0, x1.min(x0 + 1e5).max(x0 + 1e-3))
+    }
+
+    /// The drawn region (m) and its mapping to pixels.
+    struct Frame {
+        x0: f64,
+        x1: f64,
+        y0: f64,
+        y1: f64,
+    }
+
+    impl Frame {
+        /// `[x0, x1]` and the finite `ys` (-5..5 m if none) with a 2 m
+        /// margin in y.
+        fn fit(x0: f64, x1: f64, ys: impl Iterator<Item = f64>) -> Self {
+            let (mut y0, mut y1) = ys
+                .filter(|y| y.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
+                    (lo.min(y), hi.max(y))
+                });
+            if !(y0.is_finite() && y1.is_finite()) {
+                y0 = -5.0;
+                y1 = 5.0;
+            }
+            Self {
+                x0,
+                x1,
+                y0: y0 - 2.0,
+                y1: y1 + 2.0,
+            }
+        }
+
+        fn px(&self, x: f64) -> f64 {
+            (x - self.x0) * PIXELS_PER_METRE
+        }
+
+        fn py(&self, y: f64) -> f64 {
+            (self.y1 - y) * PIXELS_PER_METRE
+        }
+
+        /// The document's opening tag and background.
+        fn header(&self) -> String {
+            let w = (self.x1 - self.x0) * PIXELS_PER_METRE;
+            let h = (self.y1 - self.y0) * PIXELS_PER_METRE;
+            let mut out = String::new();
+            let _ = writeln!(
+                out,
+                r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.1}" height="{h:.1}" viewBox="0 0 {w:.1} {h:.1}">"#
+            );
+            let _ = writeln!(
+                out,
+                r##"<rect x="0" y="0" width="{w:.1}" height="{h:.1}" fill="#f4f1e8"/>"##
+            );
+            out
+        }
+
+        /// SVG `points` of a polyline through `(x, y)` (m).
+        fn points(&self, xy: impl Iterator<Item = (f64, f64)>) -> String {
+            xy.map(|(x, y)| format!("{:.2},{:.2}", self.px(x), self.py(y)))
+                .collect::<Vec<_>>()
+                .join(" ")
+        }
+
+        /// A trunk (green disc) or a wall box (brown polygon).
+        fn obstacle(&self, out: &mut String, o: &Obstacle) {
             match o {
                 Obstacle::Cylinder(c) => {
                     let _ = writeln!(
                         out,
                         r##"<circle cx="{:.2}" cy="{:.2}" r="{:.2}" fill="#3d6b35"/>"##,
-                        px(c.x),
-                        py(c.y),
-                        c.radius * s
+                        self.px(c.x),
+                        self.py(c.y),
+                        c.radius * PIXELS_PER_METRE
                     );
                 }
                 Obstacle::Wall(b) => {
-                    let pts: Vec<String> = b
-                        .corners()
-                        .iter()
-                        .map(|p| format!("{:.2},{:.2}", px(p.x), py(p.y)))
-                        .collect();
+                    let corners = b.corners().map(|p| (p.x, p.y));
                     let _ = writeln!(
                         out,
                         r##"<polygon points="{}" fill="#8a6d4b"/>"##,
-                        pts.join(" ")
+                        self.points(corners.into_iter())
                     );
                 }
             }
         }
-        let line: Vec<String> = centre
-            .iter()
-            .map(|&(x, y)| format!("{:.2},{:.2}", px(x), py(y)))
-            .collect();
-        let _ = writeln!(
-            out,
-            r##"<polyline points="{}" fill="none" stroke="#999999" stroke-width="1" stroke-dasharray="4 4"/>"##,
-            line.join(" ")
-        );
-        let traj: Vec<String> = trajectory
-            .iter()
-            .filter(|p| p.x.is_finite() && p.y.is_finite())
-            .map(|p| format!("{:.2},{:.2}", px(p.x), py(p.y)))
-            .collect();
-        if traj.len() >= 2 {
-            let _ = writeln!(
-                out,
-                r##"<polyline points="{}" fill="none" stroke="#1f5fbf" stroke-width="1.5"/>"##,
-                traj.join(" ")
-            );
-        }
-        for p in crashes
-            .iter()
-            .filter(|p| p.x.is_finite() && p.y.is_finite())
-        {
-            let (cx, cy) = (px(p.x), py(p.y));
+
+        /// A red cross at `p`.
+        fn cross(&self, out: &mut String, p: &Vector3<f64>) {
+            let (cx, cy) = (self.px(p.x), self.py(p.y));
             let d = 4.0;
             let _ = writeln!(
                 out,
@@ -146,8 +183,6 @@ pub mod svg {
                 cy - d
             );
         }
-        out.push_str("</svg>\n");
-        out
     }
 }
 

@@ -12,10 +12,10 @@
 //!   Sync>` are what the trainer holds.
 
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 
-use crate::error::{WorldError, check_range};
+use crate::coverage::{Coverage, StreamedWindow};
 use crate::geometry::Obstacle;
+use crate::ray::{Ray, RayFan, RayHit};
 
 /// Signed distance between a query sphere and the scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,118 +26,6 @@ pub struct SignedDistance {
     /// Gradient of `distance` with respect to the sphere centre (unit
     /// length where defined; points away from the nearest obstacle).
     pub gradient: Vector3<f64>,
-}
-
-/// A ray hit.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RayHit {
-    /// Distance (m) along the unit ray direction to the hit point.
-    pub distance: f64,
-    /// Outward unit surface normal at the hit point (world frame).
-    /// A ray starting inside an obstacle reports distance 0 and normal
-    /// `-direction`.
-    pub normal: Vector3<f64>,
-}
-
-/// How far around the vehicle obstacles are kept (m).
-///
-/// The streamed window is `[x - behind, x + ahead]` around the last
-/// position passed to [`Track::advance`], widened outward to multiples of
-/// `chunk` so that the spatial index is rebuilt at most once per `chunk`
-/// metres of travel.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct StreamingConfig {
-    /// Distance kept behind the vehicle (m), default 10, allowed [0, 1e6].
-    pub behind: f64,
-    /// Distance generated ahead of the vehicle (m), default 40, allowed
-    /// [0, 1e6].
-    pub ahead: f64,
-    /// Granularity of window updates (m), default 10, allowed (0, 1e6].
-    pub chunk: f64,
-}
-
-impl Default for StreamingConfig {
-    fn default() -> Self {
-        Self {
-            behind: 10.0,
-            ahead: 40.0,
-            chunk: 10.0,
-        }
-    }
-}
-
-impl StreamingConfig {
-    /// Largest allowed value of each field (m).
-    pub const MAX_LENGTH: f64 = 1e6;
-
-    /// Checks the fields: `behind` and `ahead` in `[0, 1e6]` m, `chunk` in
-    /// `(0, 1e6]` m ([`StreamingConfig::MAX_LENGTH`]). The error names the
-    /// field and the allowed range; nothing is generated before this check.
-    pub fn validate(&self) -> Result<(), WorldError> {
-        let max = Self::MAX_LENGTH;
-        check_range(
-            "StreamingConfig::behind",
-            self.behind,
-            0.0,
-            max,
-            false,
-            "[0, 1e6] m",
-        )?;
-        check_range(
-            "StreamingConfig::ahead",
-            self.ahead,
-            0.0,
-            max,
-            false,
-            "[0, 1e6] m",
-        )?;
-        check_range(
-            "StreamingConfig::chunk",
-            self.chunk,
-            0.0,
-            max,
-            true,
-            "(0, 1e6] m",
-        )
-    }
-
-    /// Checks that a sensor of `range` (m, e.g. [`crate::Sensor::max_range`])
-    /// sees, in every orientation, every obstacle within its range once the
-    /// world has been advanced to the sensor's position ([`Track::advance`]).
-    ///
-    /// The window keeps at least `behind` behind and `ahead` ahead of that
-    /// position (widened outward to chunks), so `behind >= range` and
-    /// `ahead >= range` suffice. This is the orientation-free condition an
-    /// omnidirectional (e.g. 360°) sensor needs; a forward-looking sensor
-    /// may get by with less, which is why the sensors also check their
-    /// actual ray fan at every reading (see [`Geometry::coverage`] and
-    /// [`WorldError::BeyondCoverage`]). The error names the field and the
-    /// allowed range; a `range` that is not finite and non-negative is
-    /// rejected as `"sensor range"`.
-    pub fn check_sensor_range(&self, range: f64) -> Result<(), WorldError> {
-        check_range(
-            "sensor range",
-            range,
-            0.0,
-            Self::MAX_LENGTH,
-            false,
-            "[0, 1e6] m",
-        )?;
-        for (field, value) in [
-            ("StreamingConfig::behind", self.behind),
-            ("StreamingConfig::ahead", self.ahead),
-        ] {
-            if value.is_nan() || value < range {
-                return Err(WorldError::InvalidParameter {
-                    field,
-                    value,
-                    allowed: format!("[{range}, 1e6] m (at least the sensor range, {range} m)"),
-                });
-            }
-        }
-        Ok(())
-    }
 }
 
 /// A point of the track's centre line.
@@ -177,31 +65,20 @@ pub trait Geometry {
     /// as free space.
     fn signed_distance(&self, centre: &Vector3<f64>, radius: f64) -> SignedDistance;
 
-    /// Closest hit of the ray `origin + t direction`, `0 <= t <=
-    /// max_distance` (m), with an obstacle; `direction` must be unit length.
-    /// The crate's worlds return `None` for non-finite input and, for a ray
-    /// starting inside an obstacle or below the ground, distance 0 with
-    /// normal `-direction`.
-    fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit>;
+    /// Closest hit of the segment of `ray` (`origin + t direction`,
+    /// `0 <= t <= max_distance`, m) with an obstacle; the direction must be
+    /// unit length. The crate's worlds return `None` for non-finite input
+    /// and, for a ray starting inside an obstacle or below the ground,
+    /// distance 0 with normal `-direction`.
+    fn cast_ray(&self, ray: &Ray) -> Option<RayHit>;
 
-    /// Casts several rays from one origin; `out[i]` receives the hit of
-    /// `directions[i]` (extra entries of the longer slice are ignored).
+    /// Casts every ray of `fan`; `out[i]` receives the hit of
+    /// `fan.directions[i]` (extra entries of the longer slice are ignored).
     /// The default loops over [`Geometry::cast_ray`]; the crate's worlds
-    /// override it with one broad-phase traversal per batch (same results).
-    fn cast_rays(
-        &self,
-        origin: &Vector3<f64>,
-        directions: &[Vector3<f64>],
-        max_distance: f64,
-        out: &mut [Option<RayHit>],
-    ) {
-        for (d, o) in directions.iter().zip(out.iter_mut()) {
-            *o = self.cast_ray(origin, d, max_distance);
+    /// override it with one broad-phase traversal per fan (same results).
+    fn cast_rays(&self, fan: &RayFan<'_>, out: &mut [Option<RayHit>]) {
+        for (ray, o) in fan.rays().zip(out.iter_mut()) {
+            *o = self.cast_ray(&ray);
         }
     }
 
@@ -215,20 +92,17 @@ pub trait Geometry {
         distance.is_nan() || distance <= 0.0
     }
 
-    /// The axis-aligned box `(lo, hi)` (m, world frame, bounds inclusive)
-    /// inside which the queries see every obstacle: a ray segment or a
-    /// sphere inside it is answered exactly. The default is all of space
-    /// (infinite bounds), right for any geometry that holds all of its
-    /// obstacles. The crate's streamed worlds return their window
-    /// `x in [streamed_range]` (unbounded in y and z): an obstacle outside
-    /// it is invisible. The sensors check their ray fans against it and
-    /// report [`WorldError::BeyondCoverage`] instead of silently missing
-    /// obstacles.
-    fn coverage(&self) -> (Vector3<f64>, Vector3<f64>) {
-        (
-            Vector3::repeat(f64::NEG_INFINITY),
-            Vector3::repeat(f64::INFINITY),
-        )
+    /// The box inside which the queries see every obstacle: a ray segment
+    /// or a sphere inside it is answered exactly. The default is
+    /// [`Coverage::everywhere`], right for any geometry that holds all of
+    /// its obstacles. The crate's streamed worlds return their window
+    /// ([`StreamedWindow::coverage`]: `x` in [`Track::window`], unbounded in
+    /// y and z): an obstacle outside it is invisible. The sensors check
+    /// their ray fans against it and report
+    /// [`WorldError::BeyondCoverage`](crate::WorldError::BeyondCoverage)
+    /// instead of silently missing obstacles.
+    fn coverage(&self) -> Coverage {
+        Coverage::everywhere()
     }
 }
 
@@ -238,10 +112,10 @@ pub trait Geometry {
 /// and runs along +x.
 ///
 /// The geometric queries ([`Geometry`]) are answered from the obstacles of
-/// the streamed window (see [`StreamingConfig`]); call [`Track::advance`]
+/// the streamed window (see [`StreamingConfig`](crate::StreamingConfig)); call [`Track::advance`]
 /// with the vehicle position so that the window covers the region being
 /// queried. Obstacles outside the window are invisible to queries (see
-/// [`Track::streamed_range`] and [`Geometry::coverage`]; the sensors refuse
+/// [`Track::window`] and [`Geometry::coverage`]; the sensors refuse
 /// to read past it). [`Track::free_position`] does not depend on the
 /// window: it regenerates the region from the seed.
 pub trait Track {
@@ -251,7 +125,7 @@ pub trait Track {
     fn advance(&mut self, position: &Vector3<f64>);
 
     /// The x range (m) currently covered by the streamed window.
-    fn streamed_range(&self) -> (f64, f64);
+    fn window(&self) -> StreamedWindow;
 
     /// Centre line of the track at longitudinal coordinate `x` (m).
     fn track_point(&self, x: f64) -> TrackPoint;
@@ -286,8 +160,8 @@ pub trait ObstacleListing {
 /// [`ObstacleListing`].
 ///
 /// Implemented automatically for every type with the three (there is
-/// nothing else to implement); the crate's [`crate::Forest`],
-/// [`crate::Canyon`] and [`crate::Switching`] are scenes. Object safe:
+/// nothing else to implement); the crate's streamed [`crate::World`] (a
+/// forest, a canyon or their alternation) is one. Object safe:
 /// `&dyn Scene` and `Box<dyn Scene + Send + Sync>` call the methods of all
 /// three traits without importing them, and coerce to `&dyn Geometry`
 /// (what the sensors take). Calling them on a concrete type needs the

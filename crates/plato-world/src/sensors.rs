@@ -1,5 +1,5 @@
-//! Sensors (laser fan, camera); the observation builder lives in
-//! [`crate::observation`] (re-exported here).
+//! Sensors (laser fan, camera); the observation builder that puts a
+//! reading after the proprioception is [`crate::ObservationBuilder`].
 //!
 //! Body frame: x forward, y left, z up; the sensors sit at the vehicle's
 //! centre. World frame: z up (see [`crate::Scene`]). The sensors need only
@@ -13,12 +13,10 @@ use rand::RngCore;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use crate::coverage::Coverage;
 use crate::error::{WorldError, check_non_negative, check_range};
-use crate::scene::{Geometry, RayHit};
-
-pub use crate::observation::{
-    Kinematics, ObservationBuilder, PROPRIOCEPTIVE_DIM, ProprioceptiveNoise,
-};
+use crate::ray::{Ray, RayFan, RayHit};
+use crate::scene::Geometry;
 
 /// A sensor that writes `dim()` values per reading.
 ///
@@ -298,12 +296,13 @@ pub struct Camera {
     fog_norm: f64,
 }
 
-impl Camera {
-    /// Validates `config` and precomputes the pixel rays.
-    pub fn new(config: CameraConfig) -> Result<Self, WorldError> {
+impl CameraConfig {
+    /// Validates every field (see the field docs for the ranges; the light
+    /// direction must be a non-zero finite vector).
+    pub fn validate(&self) -> Result<(), WorldError> {
         for (field, v) in [
-            ("CameraConfig::rows", config.rows),
-            ("CameraConfig::cols", config.cols),
+            ("CameraConfig::rows", self.rows),
+            ("CameraConfig::cols", self.cols),
         ] {
             if v == 0 || v > 1024 {
                 return Err(WorldError::InvalidParameter {
@@ -316,22 +315,22 @@ impl Camera {
         use std::f64::consts::{FRAC_PI_2, PI};
         check_range(
             "CameraConfig::horizontal_fov",
-            config.horizontal_fov,
+            self.horizontal_fov,
             0.0,
             PI,
             true,
             "(0, pi] rad",
         )?;
-        if !(config.vertical_fov > 0.0 && config.vertical_fov < PI) {
+        if !(self.vertical_fov > 0.0 && self.vertical_fov < PI) {
             return Err(WorldError::InvalidParameter {
                 field: "CameraConfig::vertical_fov",
-                value: config.vertical_fov,
+                value: self.vertical_fov,
                 allowed: "(0, pi) rad".into(),
             });
         }
         check_range(
             "CameraConfig::pitch_down",
-            config.pitch_down,
+            self.pitch_down,
             -FRAC_PI_2,
             FRAC_PI_2,
             false,
@@ -339,7 +338,7 @@ impl Camera {
         )?;
         check_range(
             "CameraConfig::range",
-            config.range,
+            self.range,
             0.0,
             1e3,
             true,
@@ -347,23 +346,22 @@ impl Camera {
         )?;
         check_range(
             "CameraConfig::fog_distance",
-            config.fog_distance,
+            self.fog_distance,
             0.0,
             f64::MAX,
             true,
             "(0, inf) m",
         )?;
         for (field, v) in [
-            ("CameraConfig::sky", config.sky),
-            ("CameraConfig::obstacle_albedo", config.obstacle_albedo),
-            ("CameraConfig::ground_albedo", config.ground_albedo),
-            ("CameraConfig::ambient", config.ambient),
+            ("CameraConfig::sky", self.sky),
+            ("CameraConfig::obstacle_albedo", self.obstacle_albedo),
+            ("CameraConfig::ground_albedo", self.ground_albedo),
+            ("CameraConfig::ambient", self.ambient),
         ] {
             check_range(field, v, 0.0, 1.0, false, "[0, 1]")?;
         }
-        check_non_negative("CameraConfig::noise_sigma", config.noise_sigma, "[0, inf)")?;
-        let l = Vector3::from(config.light_direction);
-        let ln = l.norm();
+        check_non_negative("CameraConfig::noise_sigma", self.noise_sigma, "[0, inf)")?;
+        let ln = Vector3::from(self.light_direction).norm();
         if !(ln.is_finite() && ln > 0.0) {
             return Err(WorldError::InvalidParameter {
                 field: "CameraConfig::light_direction",
@@ -371,15 +369,20 @@ impl Camera {
                 allowed: "non-zero finite vector (norm in (0, inf))".into(),
             });
         }
-        let (rows, cols) = (config.rows, config.cols);
+        Ok(())
+    }
+
+    /// Pixel ray directions in the body frame, row-major (see [`Camera`]).
+    fn pixel_directions(&self) -> Vec<Vector3<f64>> {
+        let (rows, cols) = (self.rows, self.cols);
         let mut directions = Vec::with_capacity(rows * cols);
         for r in 0..rows {
-            let el = 0.5 * config.vertical_fov
-                - (r as f64 + 0.5) * config.vertical_fov / rows as f64
-                - config.pitch_down;
+            let el = 0.5 * self.vertical_fov
+                - (r as f64 + 0.5) * self.vertical_fov / rows as f64
+                - self.pitch_down;
             for c in 0..cols {
-                let az = 0.5 * config.horizontal_fov
-                    - (c as f64 + 0.5) * config.horizontal_fov / cols as f64;
+                let az = 0.5 * self.horizontal_fov
+                    - (c as f64 + 0.5) * self.horizontal_fov / cols as f64;
                 directions.push(Vector3::new(
                     el.cos() * az.cos(),
                     el.cos() * az.sin(),
@@ -387,10 +390,21 @@ impl Camera {
                 ));
             }
         }
+        directions
+    }
+}
+
+impl Camera {
+    /// Validates `config` ([`CameraConfig::validate`]) and precomputes the
+    /// pixel rays.
+    pub fn new(config: CameraConfig) -> Result<Self, WorldError> {
+        config.validate()?;
+        let l = Vector3::from(config.light_direction);
+        let ln = l.norm();
         let fog_norm = 1.0 - (-config.range / config.fog_distance).exp();
         Ok(Self {
             config,
-            directions,
+            directions: config.pixel_directions(),
             light: l / ln,
             fog_norm,
         })
@@ -483,39 +497,21 @@ struct Fan<'a> {
 
 impl Fan<'_> {
     /// Largest ray length (m) keeping every ray segment of the fan inside
-    /// the box `[lo, hi]` (0 when the origin is outside it). Error path only.
-    fn allowed_range(&self, lo: &Vector3<f64>, hi: &Vector3<f64>) -> f64 {
-        let p = self.position;
-        if (0..3).any(|k| p[k] < lo[k] || p[k] > hi[k]) {
-            return 0.0;
-        }
-        let mut allowed = self.range;
-        for d in self.directions {
-            let w = self.orientation * d;
-            for k in 0..3 {
-                if w[k] < 0.0 {
-                    allowed = allowed.min((p[k] - lo[k]) / -w[k]);
-                } else if w[k] > 0.0 {
-                    allowed = allowed.min((hi[k] - p[k]) / w[k]);
-                }
-            }
-        }
-        allowed.max(0.0)
+    /// `coverage` (0 when the origin is outside it). Error path only.
+    fn allowed_range(&self, coverage: &Coverage) -> f64 {
+        self.directions
+            .iter()
+            .map(|d| coverage.reach(&Ray::new(*self.position, self.orientation * d, self.range)))
+            .fold(self.range, f64::min)
     }
 
-    fn beyond_coverage(&self, lo: &Vector3<f64>, hi: &Vector3<f64>) -> WorldError {
+    fn beyond_coverage(&self, coverage: &Coverage) -> WorldError {
         WorldError::BeyondCoverage {
             field: self.field,
             value: self.range,
-            allowed: self.allowed_range(lo, hi),
+            allowed: self.allowed_range(coverage),
         }
     }
-}
-
-/// Whether `p` is outside the box `[lo, hi]` (a NaN coordinate is not).
-#[inline(always)]
-fn outside(p: &Vector3<f64>, lo: &Vector3<f64>, hi: &Vector3<f64>) -> bool {
-    (p.x < lo.x || p.x > hi.x) || (p.y < lo.y || p.y > hi.y) || (p.z < lo.z || p.z > hi.z)
 }
 
 /// Casts the fan (body-frame directions rotated into the world by the
@@ -523,19 +519,19 @@ fn outside(p: &Vector3<f64>, lo: &Vector3<f64>, hi: &Vector3<f64>) -> bool {
 /// no allocation) and writes `reading(hit, world_direction)` of ray `i`
 /// into `out[i]`. Each batch is first checked against
 /// [`Geometry::coverage`]: every ray segment of full range must lie inside
-/// it (the box is convex, so its two ends suffice).
+/// it ([`Coverage::contains_ray`]).
 fn cast_fan(
     geometry: &dyn Geometry,
     fan: Fan<'_>,
     out: &mut [f64],
     reading: &mut dyn FnMut(Option<&RayHit>, &Vector3<f64>) -> f64,
 ) -> Result<(), WorldError> {
-    let (lo, hi) = geometry.coverage();
+    let coverage = geometry.coverage();
     let position = fan.position;
     // Non-finite positions keep the queries' documented fallbacks.
     let check = position.iter().all(|v| v.is_finite());
-    if check && outside(position, &lo, &hi) {
-        return Err(fan.beyond_coverage(&lo, &hi));
+    if check && !coverage.contains(position) {
+        return Err(fan.beyond_coverage(&coverage));
     }
     let mut world = [Vector3::zeros(); RAY_CHUNK];
     let mut hits = [None; RAY_CHUNK];
@@ -548,12 +544,13 @@ fn cast_fan(
         let mut leaves = false;
         for (w, d) in world.iter_mut().zip(&dirs[..n]) {
             *w = fan.orientation * d;
-            leaves |= check && outside(&(position + *w * fan.range), &lo, &hi);
+            leaves |= check && !coverage.contains(&(position + *w * fan.range));
         }
         if leaves {
-            return Err(fan.beyond_coverage(&lo, &hi));
+            return Err(fan.beyond_coverage(&coverage));
         }
-        geometry.cast_rays(position, &world[..n], fan.range, &mut hits[..n]);
+        let rays = RayFan::new(*position, &world[..n], fan.range);
+        geometry.cast_rays(&rays, &mut hits[..n]);
         for ((o, h), w) in outs.iter_mut().zip(&hits[..n]).zip(&world[..n]) {
             *o = reading(h.as_ref(), w);
         }

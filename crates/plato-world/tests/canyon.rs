@@ -2,9 +2,9 @@
 
 use nalgebra::Vector3;
 use plato_world::prelude::*;
-use plato_world::{Canyon, CanyonConfig, Obstacle, WallBox};
+use plato_world::{CanyonConfig, Obstacle, Ray, WallBox, World};
 
-fn walls(c: &Canyon, x0: f64, x1: f64) -> Vec<WallBox> {
+fn walls(c: &World, x0: f64, x1: f64) -> Vec<WallBox> {
     c.obstacles_in(x0, x1)
         .into_iter()
         .map(|o| match o {
@@ -22,7 +22,7 @@ fn heading_never_leaves_its_bound_and_steps_are_bounded() {
             max_heading_change: change,
             ..Default::default()
         };
-        let c = Canyon::new(cfg).unwrap();
+        let c = World::new(cfg).unwrap();
         let w = walls(&c, -50.0, 3000.0);
         // Walls come in (left, right) pairs per segment, in segment order.
         // (The window filter cuts left and right walls at different
@@ -54,7 +54,7 @@ fn centre_line_keeps_half_width_to_walls() {
         seed: 3,
         ..Default::default()
     };
-    let mut c = Canyon::new(cfg).unwrap();
+    let mut c = World::new(cfg).unwrap();
     let mut at_half_width = 0;
     let n = 4000;
     for i in 0..n {
@@ -88,7 +88,7 @@ fn walls_are_closed_seen_from_inside() {
         max_heading_change: 0.2,
         ..Default::default()
     };
-    let mut c = Canyon::new(cfg).unwrap();
+    let mut c = World::new(cfg).unwrap();
     for i in 0..3000 {
         let x = 15.0 + i as f64 * 0.173;
         c.advance(&Vector3::new(x, 0.0, 1.0));
@@ -101,7 +101,7 @@ fn walls_are_closed_seen_from_inside() {
             for s in [1.0, -1.0] {
                 let a = s * rel;
                 let d = Vector3::new(a.cos(), a.sin(), 0.0);
-                let hit = c.cast_ray(&o, &d, 40.0);
+                let hit = c.cast_ray(&Ray::new(o, d, 40.0));
                 assert!(hit.is_some(), "ray escaped at x {x}, angle {a}");
             }
         }
@@ -110,7 +110,7 @@ fn walls_are_closed_seen_from_inside() {
 
 #[test]
 fn start_has_a_straight_lead_in() {
-    let c = Canyon::new(CanyonConfig::default()).unwrap();
+    let c = World::new(CanyonConfig::default()).unwrap();
     for x in [-4.0, -1.0, -0.01] {
         let tp = c.track_point(x);
         assert_eq!((tp.y, tp.heading), (0.0, 0.0));

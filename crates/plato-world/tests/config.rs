@@ -1,8 +1,8 @@
 //! Configuration validation and serde.
 
 use plato_world::{
-    Camera, CameraConfig, Canyon, CanyonConfig, Forest, ForestConfig, Laser, LaserConfig,
-    SensorConfig, StreamingConfig, Switching, SwitchingConfig, WorldConfig, WorldError,
+    Camera, CameraConfig, CanyonConfig, ForestConfig, Laser, LaserConfig, SensorConfig,
+    StreamingConfig, SwitchingConfig, World, WorldConfig, WorldError,
 };
 
 fn field_of(e: WorldError) -> &'static str {
@@ -69,10 +69,10 @@ fn forest_errors_name_the_field() {
         ),
     ];
     for (cfg, field) in cases {
-        assert_eq!(field_of(Forest::new(cfg).unwrap_err()), field);
+        assert_eq!(field_of(World::new(cfg).unwrap_err()), field);
     }
     // The message states the allowed range.
-    let msg = Forest::new(ForestConfig {
+    let msg = World::new(ForestConfig {
         mean_spacing: 1.0,
         ..d
     })
@@ -83,16 +83,16 @@ fn forest_errors_name_the_field() {
         "{msg}"
     );
     // The smallest allowed spacing keeps the minimum spacing at the diameter.
-    let lo = 2.0 * d.radius * plato_world::forest::SPACING_RATIO;
+    let lo = 2.0 * d.radius * plato_world::SPACING_RATIO;
     assert!(
-        Forest::new(ForestConfig {
+        World::new(ForestConfig {
             mean_spacing: lo,
             ..d
         })
         .is_ok()
     );
     assert!(
-        Forest::new(ForestConfig {
+        World::new(ForestConfig {
             mean_spacing: lo * 0.999,
             ..d
         })
@@ -150,12 +150,12 @@ fn canyon_errors_name_the_field() {
         (CanyonConfig { lead_in: -1.0, ..d }, "CanyonConfig::lead_in"),
     ];
     for (cfg, field) in cases {
-        assert_eq!(field_of(Canyon::new(cfg).unwrap_err()), field);
+        assert_eq!(field_of(World::new(cfg).unwrap_err()), field);
     }
     let s = SwitchingConfig::default();
     assert_eq!(
         field_of(
-            Switching::new(SwitchingConfig {
+            World::new(SwitchingConfig {
                 canyon_length: 1.0,
                 ..s
             })
@@ -165,7 +165,7 @@ fn canyon_errors_name_the_field() {
     );
     assert_eq!(
         field_of(
-            Switching::new(SwitchingConfig {
+            World::new(SwitchingConfig {
                 forest: ForestConfig {
                     radius: 0.0,
                     ..s.forest

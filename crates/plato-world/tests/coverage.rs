@@ -7,9 +7,9 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use plato_world::prelude::*;
 use plato_world::{
-    Camera, CameraConfig, Canyon, CanyonConfig, Forest, ForestConfig, Kinematics, Laser,
-    LaserConfig, ObservationBuilder, ObstacleIndex, RayHit, SignedDistance, StreamingConfig,
-    Switching, SwitchingConfig, WorldError,
+    Camera, CameraConfig, CanyonConfig, Coverage, ForestConfig, Kinematics, Laser, LaserConfig,
+    ObservationBuilder, ObstacleIndex, Proprioception, Ray, RayHit, SignedDistance,
+    StreamingConfig, SwitchingConfig, World, WorldError,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -31,7 +31,7 @@ fn worlds(seed: u64, streaming: StreamingConfig) -> Vec<(&'static str, Box<dyn S
         (
             "forest",
             Box::new(
-                Forest::new(ForestConfig {
+                World::new(ForestConfig {
                     seed,
                     streaming,
                     ..Default::default()
@@ -42,7 +42,7 @@ fn worlds(seed: u64, streaming: StreamingConfig) -> Vec<(&'static str, Box<dyn S
         (
             "canyon",
             Box::new(
-                Canyon::new(CanyonConfig {
+                World::new(CanyonConfig {
                     seed,
                     streaming,
                     ..Default::default()
@@ -53,7 +53,7 @@ fn worlds(seed: u64, streaming: StreamingConfig) -> Vec<(&'static str, Box<dyn S
         (
             "switching",
             Box::new(
-                Switching::new(SwitchingConfig {
+                World::new(SwitchingConfig {
                     seed,
                     streaming,
                     ..Default::default()
@@ -166,14 +166,14 @@ fn a_360_laser_beyond_the_window_is_an_error_not_a_blind_spot() {
         ));
     }
 
-    let mut forest = Forest::new(ForestConfig {
+    let mut forest = World::new(ForestConfig {
         seed: 5,
         ..Default::default()
     })
     .unwrap();
     let p = forest.free_position(52.0, 1.5, 0.3).unwrap();
     forest.advance(&p);
-    let (xa, _) = forest.streamed_range();
+    let xa = forest.window().x_min;
     assert!(p.x - xa < 15.0);
     let q = UnitQuaternion::identity();
     let mut out = vec![0.0; laser.dim()];
@@ -199,7 +199,7 @@ fn a_360_laser_beyond_the_window_is_an_error_not_a_blind_spot() {
         "{message}"
     );
 
-    // Through the observation builder: an error, unless told to ignore it.
+    // Through the observation builder: an error too.
     let state = Kinematics {
         position: p,
         orientation: q,
@@ -207,35 +207,48 @@ fn a_360_laser_beyond_the_window_is_an_error_not_a_blind_spot() {
         angular_velocity: Vector3::zeros(),
     };
     let checked = ObservationBuilder::new(laser.clone());
-    let unchecked = ObservationBuilder::new(laser.clone()).ignore_coverage();
-    assert!(!checked.ignores_coverage() && unchecked.ignores_coverage());
     let mut o = vec![0.0; checked.dim()];
     let e = checked.build(&forest, &state, &[], &mut rng(), &mut o);
     assert!(matches!(e, Err(WorldError::BeyondCoverage { .. })), "{e:?}");
-    let mut blind = vec![0.0; unchecked.dim()];
-    unchecked
-        .build(&forest, &state, &[], &mut rng(), &mut blind)
-        .unwrap();
+    // The blind spot is real: cast without the check, the beams miss
+    // obstacles behind the window that the complete world has.
     let all = everything_near(&forest, &p, 16.0);
-    let mut truth = vec![0.0; checked.dim()];
-    checked
-        .build(&all, &state, &[], &mut rng(), &mut truth)
-        .unwrap();
-    let missed = blind.iter().zip(&truth).filter(|(b, t)| b > t).count();
+    let ranges = |g: &dyn Geometry| -> Vec<f64> {
+        laser
+            .directions()
+            .iter()
+            .map(|d| {
+                g.cast_ray(&Ray::new(p, q * d, 15.0))
+                    .map_or(15.0, |h| h.distance)
+            })
+            .collect()
+    };
+    let (blind, seen) = (ranges(&forest), ranges(&all));
+    let missed = blind.iter().zip(&seen).filter(|(b, t)| b > t).count();
     assert!(
         missed > 0,
         "the unchecked scan misses obstacles behind the window"
     );
-    assert!(blind.iter().zip(&truth).all(|(b, t)| b >= t));
+    assert!(blind.iter().zip(&seen).all(|(b, t)| b >= t));
+    let mut truth = vec![0.0; checked.dim()];
+    checked
+        .build(&all, &state, &[], &mut rng(), &mut truth)
+        .unwrap();
+    let sensed = &truth[Proprioception::DIM..];
+    assert!(sensed.iter().zip(&seen).all(|(a, b)| (a - b).abs() < 1e-9));
 
     // A window long enough behind makes the same reading complete.
-    let mut covered = Forest::new(ForestConfig {
+    let mut covered = World::new(ForestConfig {
         seed: 5,
         streaming: StreamingConfig { behind: 15.0, ..d },
         ..Default::default()
     })
     .unwrap();
-    covered.config().streaming.check_sensor_range(15.0).unwrap();
+    covered
+        .config()
+        .streaming()
+        .check_sensor_range(15.0)
+        .unwrap();
     covered.advance(&p);
     let mut complete = vec![0.0; checked.dim()];
     checked
@@ -254,7 +267,7 @@ fn the_camera_check_follows_the_direction_looked_at() {
             .check_sensor_range(camera.max_range())
             .is_err()
     );
-    let mut forest = Forest::new(ForestConfig::default()).unwrap();
+    let mut forest = World::new(ForestConfig::default()).unwrap();
     let p = forest.free_position(52.0, 1.5, 0.3).unwrap();
     forest.advance(&p);
     let mut out = vec![0.0; camera.dim()];
@@ -298,11 +311,11 @@ impl Geometry for Room {
             gradient: Vector3::z(),
         }
     }
-    fn cast_ray(&self, _: &Vector3<f64>, _: &Vector3<f64>, _: f64) -> Option<RayHit> {
+    fn cast_ray(&self, _: &Ray) -> Option<RayHit> {
         None
     }
-    fn coverage(&self) -> (Vector3<f64>, Vector3<f64>) {
-        (Vector3::new(-5.0, -5.0, 0.0), Vector3::new(5.0, 5.0, 3.0))
+    fn coverage(&self) -> Coverage {
+        Coverage::new(Vector3::new(-5.0, -5.0, 0.0), Vector3::new(5.0, 5.0, 3.0))
     }
 }
 

@@ -5,20 +5,20 @@ use std::sync::LazyLock;
 
 use nalgebra::Vector3;
 use plato_world::prelude::*;
-use plato_world::{Canyon, CanyonConfig, Forest, ForestConfig};
+use plato_world::{CanyonConfig, ForestConfig, World};
 use proptest::prelude::*;
 
 use crate::reference::sd_scene;
 use crate::strategies::{point_in, radius};
 
-fn forest_at(x: f64) -> &'static Forest {
-    static NEAR: LazyLock<Forest> = LazyLock::new(|| make_forest(20.0));
-    static FAR: LazyLock<Forest> = LazyLock::new(|| make_forest(1000.0));
+fn forest_at(x: f64) -> &'static World {
+    static NEAR: LazyLock<World> = LazyLock::new(|| make_forest(20.0));
+    static FAR: LazyLock<World> = LazyLock::new(|| make_forest(1000.0));
     if x < 500.0 { &NEAR } else { &FAR }
 }
 
-fn make_forest(x: f64) -> Forest {
-    let mut f = Forest::new(ForestConfig {
+fn make_forest(x: f64) -> World {
+    let mut f = World::new(ForestConfig {
         seed: 11,
         ..Default::default()
     })
@@ -27,14 +27,14 @@ fn make_forest(x: f64) -> Forest {
     f
 }
 
-fn canyon_at(x: f64) -> &'static Canyon {
-    static NEAR: LazyLock<Canyon> = LazyLock::new(|| make_canyon(20.0));
-    static FAR: LazyLock<Canyon> = LazyLock::new(|| make_canyon(1000.0));
+fn canyon_at(x: f64) -> &'static World {
+    static NEAR: LazyLock<World> = LazyLock::new(|| make_canyon(20.0));
+    static FAR: LazyLock<World> = LazyLock::new(|| make_canyon(1000.0));
     if x < 500.0 { &NEAR } else { &FAR }
 }
 
-fn make_canyon(x: f64) -> Canyon {
-    let mut c = Canyon::new(CanyonConfig {
+fn make_canyon(x: f64) -> World {
+    let mut c = World::new(CanyonConfig {
         seed: 12,
         ..Default::default()
     })

@@ -1,10 +1,10 @@
 //! Forest statistics and layout.
 
 use plato_world::prelude::*;
-use plato_world::{Forest, ForestConfig, Obstacle};
+use plato_world::{ForestConfig, Obstacle, World};
 
 /// Tree centres whose x extent meets `[x0, x1]`.
-pub fn centres(forest: &Forest, x0: f64, x1: f64) -> Vec<[f64; 2]> {
+pub fn centres(forest: &World, x0: f64, x1: f64) -> Vec<[f64; 2]> {
     forest
         .obstacles_in(x0, x1)
         .iter()
@@ -53,7 +53,7 @@ fn mean_nearest_neighbour_spacing_is_2_5_m() {
     let mut all = 0.0;
     let mut count = 0;
     for seed in 0..3 {
-        let forest = Forest::new(ForestConfig { seed, ..cfg }).unwrap();
+        let forest = World::new(ForestConfig { seed, ..cfg }).unwrap();
         let pts = centres(&forest, 0.0, 1000.0);
         let (mean, min, n) = nn_stats(&pts, 0.0, 1000.0, cfg.half_width, 5.0);
         println!("seed {seed}: mean NN {mean:.4} m over {n} interior trees, min {min:.4}");
@@ -80,7 +80,7 @@ fn pooled_spacing_matches_calibration_and_scales() {
         let mut all = 0.0;
         let mut all_n = 0;
         for seed in 100..110 {
-            let forest = Forest::new(ForestConfig { seed, ..cfg }).unwrap();
+            let forest = World::new(ForestConfig { seed, ..cfg }).unwrap();
             let pts = centres(&forest, 0.0, 4000.0);
             let (mean, _, n) = nn_stats(&pts, 0.0, 4000.0, cfg.half_width, 5.0);
             s += mean * n as f64;

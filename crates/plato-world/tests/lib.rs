@@ -8,6 +8,7 @@ mod forest;
 mod limits;
 mod open_geometry;
 mod pictures;
+mod proprioception;
 mod rays;
 mod reference;
 mod sensors;

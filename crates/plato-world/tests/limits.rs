@@ -4,8 +4,8 @@
 use nalgebra::Vector3;
 use plato_world::prelude::*;
 use plato_world::{
-    Canyon, CanyonConfig, Forest, ForestConfig, MAX_CANYON_SEGMENTS, StreamingConfig, Switching,
-    SwitchingConfig, WorldError,
+    CanyonConfig, ForestConfig, MAX_CANYON_SEGMENTS, Obstacle, StreamingConfig, SwitchingConfig,
+    World, WorldError,
 };
 
 fn rejected_field(r: Result<(), WorldError>) -> (&'static str, String) {
@@ -61,17 +61,17 @@ fn streaming_window_limits_are_enforced_at_validation() {
         assert_eq!(got, field);
         assert!(allowed.contains("1e6"), "{allowed}");
         // The world constructors refuse it too (instead of hanging).
-        let forest = Forest::new(ForestConfig {
+        let forest = World::new(ForestConfig {
             streaming: cfg,
             ..Default::default()
         });
         assert!(forest.is_err());
-        let canyon = Canyon::new(CanyonConfig {
+        let canyon = World::new(CanyonConfig {
             streaming: cfg,
             ..Default::default()
         });
         assert!(canyon.is_err());
-        let switching = Switching::new(SwitchingConfig {
+        let switching = World::new(SwitchingConfig {
             streaming: cfg,
             ..Default::default()
         });
@@ -94,7 +94,7 @@ fn streaming_window_limits_are_enforced_at_validation() {
 #[test]
 fn far_canyon_queries_are_bounded_by_the_canyon_end() {
     let cfg = CanyonConfig::default();
-    let mut c = Canyon::new(cfg).unwrap();
+    let mut c = World::new(cfg).unwrap();
     // The end lies beyond MAX_CANYON_SEGMENTS * segment * cos(max_heading).
     let end_lower_bound =
         MAX_CANYON_SEGMENTS as f64 * cfg.segment_length * cfg.max_heading.cos() - cfg.lead_in;
@@ -124,7 +124,7 @@ fn far_canyon_queries_are_bounded_by_the_canyon_end() {
 /// change): values recorded before the segment bound was introduced.
 #[test]
 fn canyon_centre_line_is_pinned() {
-    let c = Canyon::new(CanyonConfig {
+    let c = World::new(CanyonConfig {
         seed: 3,
         ..Default::default()
     })
@@ -148,13 +148,92 @@ const PINNED: [(u64, u64); 6] = [
     (13879886205369680699, 4603272377516994100),
 ];
 
+/// Bit-identical switching world for ordinary positions (experiment
+/// results must not change): centre line, obstacles and a free position
+/// recorded before the world types were merged.
+#[test]
+fn switching_world_is_pinned() {
+    let s = World::new(SwitchingConfig {
+        seed: 3,
+        ..Default::default()
+    })
+    .unwrap();
+    let got: Vec<(u64, u64)> = [-7.0, 0.0, 12.3, 101.7, 150.0, 250.0, 2500.0, 1e5]
+        .iter()
+        .map(|&x| {
+            let t = s.track_point(x);
+            (t.y.to_bits(), t.heading.to_bits())
+        })
+        .collect();
+    assert_eq!(got, SWITCHING_PINNED);
+    for ((a, b), (n, hash)) in [(95.0, 130.0), (2490.0, 2530.0), (99990.0, 100020.0)]
+        .into_iter()
+        .zip(SWITCHING_OBSTACLES)
+    {
+        let obstacles = s.obstacles_in(a, b);
+        assert_eq!(
+            (obstacles.len(), obstacle_hash(&obstacles)),
+            (n, hash),
+            "{a}..{b}"
+        );
+    }
+    let p = s.free_position(1e5 + 0.3, 1.5, 0.5).unwrap();
+    assert_eq!(
+        [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()],
+        [
+            4681608381500017869,
+            4643770888441514973,
+            4609434218613702656
+        ]
+    );
+}
+
+/// FNV-style hash of the bits of every obstacle field, in order.
+fn obstacle_hash(obstacles: &[Obstacle]) -> u64 {
+    let mut h: u64 = 0;
+    for o in obstacles {
+        let fields = match o {
+            Obstacle::Cylinder(c) => vec![c.x, c.y, c.radius, c.height],
+            Obstacle::Wall(w) => vec![
+                w.centre.x,
+                w.centre.y,
+                w.yaw,
+                w.half_length,
+                w.half_thickness,
+                w.height,
+            ],
+        };
+        for f in fields {
+            h = (h ^ f.to_bits()).wrapping_mul(1099511628211);
+        }
+    }
+    h
+}
+
+const SWITCHING_PINNED: [(u64, u64); 8] = [
+    (0, 0),
+    (0, 13814149235283004583),
+    (4589569237406732682, 4596043437947220237),
+    (13846749887763229258, 0),
+    (13846749887763229258, 0),
+    (13844527609641492878, 4602106583561939863),
+    (4624177773185913190, 0),
+    (4643771021182313215, 13806277147652583232),
+];
+
+const SWITCHING_OBSTACLES: [(usize, u64); 3] = [
+    (103, 679916690297156749),
+    (135, 10233470476531084985),
+    (103, 56215080793522360),
+];
+
 /// A NaN, infinite or negative radius is not a sphere: treated like a
 /// non-finite centre, i.e. as a failure (distance -inf, gradient +z, and
 /// `collides` is true) rather than a NaN distance or a silent "free".
 #[test]
 fn invalid_radius_is_a_reported_failure() {
-    let forest = Forest::new(ForestConfig::default()).unwrap();
-    let canyon = Canyon::new(CanyonConfig::default()).unwrap();
+    let forest = World::new(ForestConfig::default()).unwrap();
+    let canyon = World::new(CanyonConfig::default()).unwrap();
     let scenes: [&dyn Scene; 2] = [&forest, &canyon];
     for scene in scenes {
         let p = scene.free_position(1.0, 1.5, 0.5).unwrap();

@@ -6,8 +6,8 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use plato_world::prelude::*;
 use plato_world::{
-    Camera, CameraConfig, Forest, ForestConfig, Kinematics, Laser, LaserConfig, ObservationBuilder,
-    PROPRIOCEPTIVE_DIM, RayHit, SignedDistance,
+    Camera, CameraConfig, Coverage, ForestConfig, Kinematics, Laser, LaserConfig,
+    ObservationBuilder, Proprioception, Ray, RayFan, RayHit, SignedDistance, World,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -35,19 +35,15 @@ impl Geometry for Planes {
         best
     }
 
-    fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
+    fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
+        let (origin, direction) = (&ray.origin, &ray.direction);
         let mut best: Option<RayHit> = None;
         for &c in &self.0 {
             if direction.x == 0.0 {
                 continue;
             }
             let t = (c - origin.x) / direction.x;
-            if (0.0..=max_distance).contains(&t) && best.is_none_or(|h| t < h.distance) {
+            if (0.0..=ray.max_distance).contains(&t) && best.is_none_or(|h| t < h.distance) {
                 best = Some(RayHit {
                     distance: t,
                     normal: Vector3::new(-direction.x.signum(), 0.0, 0.0),
@@ -133,7 +129,7 @@ fn defaults_of_the_core_follow_the_required_methods() {
                 gradient: Vector3::z(),
             }
         }
-        fn cast_ray(&self, _: &Vector3<f64>, _: &Vector3<f64>, _: f64) -> Option<RayHit> {
+        fn cast_ray(&self, _: &Ray) -> Option<RayHit> {
             None
         }
     }
@@ -147,14 +143,15 @@ fn defaults_of_the_core_follow_the_required_methods() {
         })
         .collect();
     let mut hits = vec![None; dirs.len()];
-    planes.cast_rays(&o, &dirs, 10.0, &mut hits);
+    planes.cast_rays(&RayFan::new(o, &dirs, 10.0), &mut hits);
     for (d, h) in dirs.iter().zip(&hits) {
-        assert_eq!(*h, planes.cast_ray(&o, d, 10.0));
+        assert_eq!(*h, planes.cast_ray(&Ray::new(o, *d, 10.0)));
     }
     // Coverage: all of space.
-    let (lo, hi) = planes.coverage();
+    let Coverage { lo, hi } = planes.coverage();
     assert!(lo.iter().all(|&v| v == f64::NEG_INFINITY));
     assert!(hi.iter().all(|&v| v == f64::INFINITY));
+    assert_eq!(planes.coverage(), Coverage::everywhere());
 }
 
 #[test]
@@ -178,7 +175,7 @@ fn camera_and_observations_read_a_user_defined_geometry() {
     // Every pixel looks forward, so every ray meets the plane within 20 m:
     // the shading of a hit at the analytic distance with normal -x.
     let cam = obs.sensor();
-    for (v, d) in out[PROPRIOCEPTIVE_DIM..].iter().zip(cam.directions()) {
+    for (v, d) in out[Proprioception::DIM..].iter().zip(cam.directions()) {
         let t = 6.0 / d.x;
         let expected = cam.shade(t, &-Vector3::x(), cam.config().obstacle_albedo);
         assert_eq!(*v, expected);
@@ -191,7 +188,7 @@ fn camera_and_observations_read_a_user_defined_geometry() {
 #[test]
 fn worlds_and_user_shapes_share_the_core() {
     fn ahead<G: Geometry + ?Sized>(g: &G, p: &Vector3<f64>) -> f64 {
-        g.cast_ray(p, &Vector3::x(), 50.0)
+        g.cast_ray(&Ray::new(*p, Vector3::x(), 50.0))
             .map_or(50.0, |h| h.distance)
     }
     fn scan(g: &dyn Geometry, p: &Vector3<f64>) -> Vec<f64> {
@@ -206,11 +203,12 @@ fn worlds_and_user_shapes_share_the_core() {
     let p = Vector3::new(1.0, 0.0, 1.5);
     assert_eq!(ahead(&Planes(vec![3.0]), &p), 2.0);
     let mut boxed: Box<dyn Scene + Send + Sync> =
-        Box::new(Forest::new(ForestConfig::default()).unwrap());
+        Box::new(World::new(ForestConfig::default()).unwrap());
     boxed.advance(&p);
     let scene: &dyn Scene = boxed.as_ref();
-    let (x0, x1) = scene.streamed_range();
-    assert!(x0 <= p.x && p.x <= x1 && !scene.obstacles().is_empty());
+    let window = scene.window();
+    assert!(window.x_min <= p.x && p.x <= window.x_max && !scene.obstacles().is_empty());
+    assert!(scene.coverage().contains(&p));
     assert!(ahead(scene, &p) < 50.0);
     let geometry: &dyn Geometry = scene;
     assert_eq!(scan(geometry, &p), scan(scene, &p));
@@ -249,15 +247,10 @@ impl Geometry for Parry {
         }
     }
 
-    fn cast_ray(
-        &self,
-        origin: &Vector3<f64>,
-        direction: &Vector3<f64>,
-        max_distance: f64,
-    ) -> Option<RayHit> {
-        let ray = parry3d::query::Ray::new(to_f32(origin), to_f32(direction));
+    fn cast_ray(&self, ray: &Ray) -> Option<RayHit> {
+        let parry_ray = parry3d::query::Ray::new(to_f32(&ray.origin), to_f32(&ray.direction));
         self.shape
-            .cast_ray_and_get_normal(&self.pose, &ray, max_distance as f32, true)
+            .cast_ray_and_get_normal(&self.pose, &parry_ray, ray.max_distance as f32, true)
             .map(|h| RayHit {
                 distance: h.time_of_impact as f64,
                 normal: to_f64(h.normal),

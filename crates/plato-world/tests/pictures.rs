@@ -2,11 +2,11 @@
 
 use nalgebra::Vector3;
 use plato_world::prelude::*;
-use plato_world::{Canyon, CanyonConfig, Forest, ForestConfig, camera_frame_pgm, svg};
+use plato_world::{CanyonConfig, ForestConfig, World, camera_frame_pgm, svg};
 
 #[test]
 fn top_down_draws_every_obstacle_trajectory_and_crash() {
-    let f = Forest::new(ForestConfig::default()).unwrap();
+    let f = World::new(ForestConfig::default()).unwrap();
     let traj: Vec<_> = (0..50)
         .map(|i| Vector3::new(i as f64, 0.1 * i as f64, 1.5))
         .collect();
@@ -19,7 +19,7 @@ fn top_down_draws_every_obstacle_trajectory_and_crash() {
     );
     assert_eq!(s.matches("stroke=\"#1f5fbf\"").count(), 1);
     assert_eq!(s.matches("stroke=\"#d62728\"").count(), 2);
-    let c = Canyon::new(CanyonConfig::default()).unwrap();
+    let c = World::new(CanyonConfig::default()).unwrap();
     let s = svg::top_down(&c, (0.0, 30.0), &[], &[]);
     assert_eq!(
         s.matches("<polygon").count(),

@@ -3,7 +3,7 @@
 use nalgebra::Vector3;
 use plato_world::prelude::*;
 use plato_world::{
-    Canyon, CanyonConfig, Forest, ForestConfig, Obstacle, Switching, SwitchingConfig,
+    CanyonConfig, ForestConfig, Obstacle, Ray, RayFan, StreamedWindow, SwitchingConfig, World,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -31,7 +31,7 @@ fn check_ray(scene: &dyn Scene, o: &Vector3<f64>, d: &Vector3<f64>, max: f64, ta
         tally.skipped += 1;
         return;
     }
-    let got = scene.cast_ray(o, d, max);
+    let got = scene.cast_ray(&Ray::new(*o, *d, max));
     match (got, reference.distance) {
         (None, None) => {}
         (Some(h), Some(t)) => {
@@ -70,7 +70,10 @@ fn check_ray(scene: &dyn Scene, o: &Vector3<f64>, d: &Vector3<f64>, max: f64, ta
 /// Random rays from points near the track, all directions.
 fn random_rays(scene: &dyn Scene, seed: u64, n: usize, lateral: f64) -> Tally {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (x0, x1) = scene.streamed_range();
+    let StreamedWindow {
+        x_min: x0,
+        x_max: x1,
+    } = scene.window();
     let mut tally = Tally::default();
     for _ in 0..n {
         let x = rng.random_range(x0 + 2.0..x1 - 2.0);
@@ -149,8 +152,8 @@ fn grazing_wall_rays(scene: &dyn Scene, seed: u64, n: usize) -> Tally {
     tally
 }
 
-fn forest_at(x: f64, seed: u64) -> Forest {
-    let mut f = Forest::new(ForestConfig {
+fn forest_at(x: f64, seed: u64) -> World {
+    let mut f = World::new(ForestConfig {
         seed,
         ..Default::default()
     })
@@ -159,8 +162,8 @@ fn forest_at(x: f64, seed: u64) -> Forest {
     f
 }
 
-fn canyon_at(x: f64, seed: u64) -> Canyon {
-    let mut c = Canyon::new(CanyonConfig {
+fn canyon_at(x: f64, seed: u64) -> World {
+    let mut c = World::new(CanyonConfig {
         seed,
         ..Default::default()
     })
@@ -207,7 +210,7 @@ fn canyon_random_and_grazing_rays_match_reference() {
 
 #[test]
 fn switching_rays_match_reference_at_transitions() {
-    let mut s = Switching::new(SwitchingConfig::default()).unwrap();
+    let mut s = World::new(SwitchingConfig::default()).unwrap();
     for x in [100.0, 200.0, 300.0] {
         s.advance(&Vector3::new(x, 0.0, 1.5));
         let t = random_rays(&s, x as u64, 2000, 8.0);
@@ -218,7 +221,10 @@ fn switching_rays_match_reference_at_transitions() {
 #[test]
 fn far_from_origin_rays_are_exact() {
     let f = forest_at(1000.0, 6);
-    let (x0, x1) = f.streamed_range();
+    let StreamedWindow {
+        x_min: x0,
+        x_max: x1,
+    } = f.window();
     assert!(x0 <= 990.0 && x1 >= 1040.0, "window {x0}..{x1}");
     report("forest x=1000 random", &random_rays(&f, 6, 3000, 16.0));
     let t = grazing_cylinder_rays(&f, 7, 4000);
@@ -243,23 +249,27 @@ fn degenerate_rays_do_not_panic() {
     let f = forest_at(20.0, 1);
     let o = Vector3::new(20.0, 0.0, 1.0);
     assert!(
-        f.cast_ray(&Vector3::new(f64::NAN, 0.0, 1.0), &Vector3::x(), 5.0)
-            .is_none()
+        f.cast_ray(&Ray::new(
+            Vector3::new(f64::NAN, 0.0, 1.0),
+            Vector3::x(),
+            5.0
+        ))
+        .is_none()
     );
     assert!(
-        f.cast_ray(&o, &Vector3::new(f64::INFINITY, 0.0, 0.0), 5.0)
+        f.cast_ray(&Ray::new(o, Vector3::new(f64::INFINITY, 0.0, 0.0), 5.0))
             .is_none()
     );
-    assert!(f.cast_ray(&o, &Vector3::x(), -1.0).is_none());
+    assert!(f.cast_ray(&Ray::new(o, Vector3::x(), -1.0)).is_none());
     // Straight down hits the ground at the origin's height.
     let h = f
-        .cast_ray(&Vector3::new(2.0, 0.0, 1.25), &-Vector3::z(), 5.0)
+        .cast_ray(&Ray::new(Vector3::new(2.0, 0.0, 1.25), -Vector3::z(), 5.0))
         .unwrap();
     assert!((h.distance - 1.25).abs() < 1e-12);
     assert_eq!(h.normal, Vector3::z());
     // Straight up from the start corridor: nothing.
     assert!(
-        f.cast_ray(&Vector3::new(2.0, 0.0, 1.25), &Vector3::z(), 50.0)
+        f.cast_ray(&Ray::new(Vector3::new(2.0, 0.0, 1.25), Vector3::z(), 50.0))
             .is_none()
     );
 }
@@ -302,7 +312,10 @@ fn batched_rays_match_reference_and_single_casts() {
     ];
     for scene in &scenes {
         let mut tally = Tally::default();
-        let (x0, x1) = scene.streamed_range();
+        let StreamedWindow {
+            x_min: x0,
+            x_max: x1,
+        } = scene.window();
         for i in 0..300 {
             let x = rng.random_range(x0 + 5.0..x1 - 5.0);
             let mut o = Vector3::new(
@@ -328,7 +341,7 @@ fn batched_rays_match_reference_and_single_casts() {
                 .map(|_| unit_from(rng.random(), rng.random()))
                 .collect();
             let mut hits = vec![None; n];
-            scene.cast_rays(&o, &dirs, max, &mut hits);
+            scene.cast_rays(&RayFan::new(o, &dirs, max), &mut hits);
             for (d, h) in dirs.iter().zip(&hits) {
                 let reference = ray_scene(&o, d, max, scene.obstacles());
                 tally.rays += 1;
@@ -340,7 +353,7 @@ fn batched_rays_match_reference_and_single_casts() {
                 if let (Some(h), Some(t)) = (h, reference.distance) {
                     tally.hits += 1;
                     assert!((h.distance - t).abs() < TOLERANCE);
-                    let single = scene.cast_ray(&o, d, max).unwrap();
+                    let single = scene.cast_ray(&Ray::new(o, *d, max)).unwrap();
                     assert!((single.distance - h.distance).abs() < 1e-12);
                 }
             }

@@ -3,14 +3,14 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use plato_world::prelude::*;
 use plato_world::{
-    AnySensor, Camera, CameraConfig, Forest, ForestConfig, Kinematics, Laser, LaserConfig,
-    ObservationBuilder, ProprioceptiveNoise, SensorConfig, StreamingConfig, WorldError,
+    AnySensor, Camera, CameraConfig, ForestConfig, Kinematics, Laser, LaserConfig,
+    ObservationBuilder, ProprioceptiveNoise, Ray, SensorConfig, StreamingConfig, World, WorldError,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-fn forest() -> Forest {
-    let mut f = Forest::new(ForestConfig {
+fn forest() -> World {
+    let mut f = World::new(ForestConfig {
         seed: 31,
         ..Default::default()
     })
@@ -57,7 +57,7 @@ fn laser_reads_ray_casts_along_the_documented_fan() {
         // Beam 0 looks right (-90°), beam 29 left (+90°).
         let az = -std::f64::consts::FRAC_PI_2 + i as f64 * std::f64::consts::PI / 29.0;
         let d = q * Vector3::new(az.cos(), az.sin(), 0.0);
-        let expected = f.cast_ray(&p, &d, 5.0).map_or(5.0, |h| h.distance);
+        let expected = f.cast_ray(&Ray::new(p, d, 5.0)).map_or(5.0, |h| h.distance);
         assert_eq!(r, expected, "beam {i}");
         hits += (r < 5.0) as usize;
     }
@@ -109,7 +109,7 @@ fn camera_pixels_follow_the_documented_layout_and_shading() {
             let el = cfg.vertical_fov / 2.0 - (r as f64 + 0.5) * cfg.vertical_fov / 5.0;
             let az = cfg.horizontal_fov / 2.0 - (c as f64 + 0.5) * cfg.horizontal_fov / 20.0;
             let d = q * Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-            let expected = match f.cast_ray(&p, &d, cfg.range) {
+            let expected = match f.cast_ray(&Ray::new(p, d, cfg.range)) {
                 None => cfg.sky,
                 Some(h) => {
                     let hit_point = p + d * h.distance;
@@ -137,7 +137,7 @@ fn camera_pixels_follow_the_documented_layout_and_shading() {
 fn camera_sees_sky_above_and_ground_below() {
     // In the start corridor looking back (-x), where nothing stands; the
     // 20 m camera looking back needs a window reaching 20 m behind.
-    let mut f = Forest::new(ForestConfig {
+    let mut f = World::new(ForestConfig {
         seed: 31,
         streaming: StreamingConfig {
             behind: 20.0,

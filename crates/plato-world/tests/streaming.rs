@@ -3,8 +3,7 @@
 use nalgebra::Vector3;
 use plato_world::prelude::*;
 use plato_world::{
-    Canyon, CanyonConfig, Forest, ForestConfig, Obstacle, StreamingConfig, Switching,
-    SwitchingConfig,
+    CanyonConfig, ForestConfig, Obstacle, StreamedWindow, StreamingConfig, SwitchingConfig, World,
 };
 
 fn scenes(seed: u64) -> Vec<(&'static str, Box<dyn Scene>)> {
@@ -12,7 +11,7 @@ fn scenes(seed: u64) -> Vec<(&'static str, Box<dyn Scene>)> {
         (
             "forest",
             Box::new(
-                Forest::new(ForestConfig {
+                World::new(ForestConfig {
                     seed,
                     ..Default::default()
                 })
@@ -22,7 +21,7 @@ fn scenes(seed: u64) -> Vec<(&'static str, Box<dyn Scene>)> {
         (
             "canyon",
             Box::new(
-                Canyon::new(CanyonConfig {
+                World::new(CanyonConfig {
                     seed,
                     ..Default::default()
                 })
@@ -32,7 +31,7 @@ fn scenes(seed: u64) -> Vec<(&'static str, Box<dyn Scene>)> {
         (
             "switching",
             Box::new(
-                Switching::new(SwitchingConfig {
+                World::new(SwitchingConfig {
                     seed,
                     ..Default::default()
                 })
@@ -65,11 +64,14 @@ fn advance_patterns_give_identical_obstacles() {
         // C: overshoot to 1200 m, then come back.
         c.advance(&at(1200.0));
         c.advance(&at(target));
-        assert_eq!(a.streamed_range(), b.streamed_range(), "{name}");
+        assert_eq!(a.window(), b.window(), "{name}");
         assert_eq!(a.obstacles(), b.obstacles(), "{name}: stepwise vs jump");
         assert_eq!(a.obstacles(), c.obstacles(), "{name}: jump back");
         // And both equal a fresh regeneration of the window.
-        let (x0, x1) = a.streamed_range();
+        let StreamedWindow {
+            x_min: x0,
+            x_max: x1,
+        } = a.window();
         let fresh = scenes(21).into_iter().find(|(n, _)| *n == name).unwrap().1;
         assert_eq!(
             a.obstacles(),
@@ -112,14 +114,17 @@ fn window_covers_ahead_and_drops_behind() {
         ahead: 33.0,
         chunk: 5.0,
     };
-    let mut f = Forest::new(ForestConfig {
+    let mut f = World::new(ForestConfig {
         streaming,
         ..Default::default()
     })
     .unwrap();
     for x in [0.0, 3.2, 57.9, 400.0, 1000.0, 250.0] {
         f.advance(&at(x));
-        let (x0, x1) = f.streamed_range();
+        let StreamedWindow {
+            x_min: x0,
+            x_max: x1,
+        } = f.window();
         assert!(x0 <= x - 7.0 && x0 > x - 7.0 - 5.0, "{x}: {x0}");
         assert!(x1 >= x + 33.0 && x1 < x + 33.0 + 5.0, "{x}: {x1}");
         for o in f.obstacles() {
@@ -131,9 +136,9 @@ fn window_covers_ahead_and_drops_behind() {
         }
     }
     // Non-finite positions are ignored.
-    let before = f.streamed_range();
+    let before = f.window();
     f.advance(&Vector3::new(f64::NAN, 0.0, 0.0));
-    assert_eq!(before, f.streamed_range());
+    assert_eq!(before, f.window());
 }
 
 #[test]
@@ -179,7 +184,7 @@ fn canyon_free_positions_stay_inside_the_canyon() {
         seed: 24,
         ..Default::default()
     };
-    let c = Canyon::new(cfg).unwrap();
+    let c = World::new(cfg).unwrap();
     for i in 0..50 {
         let x = 3.0 + i as f64 * 19.7;
         let p = c.free_position(x, 1.5, 0.8).unwrap();
@@ -195,8 +200,8 @@ fn canyon_free_positions_stay_inside_the_canyon() {
 
 #[test]
 fn forest_start_corridor_is_clear() {
-    let f = Forest::new(ForestConfig::default()).unwrap();
-    let cfg = f.config();
+    let cfg = ForestConfig::default();
+    let f = World::new(cfg).unwrap();
     for o in f.obstacles_in(-50.0, 30.0) {
         if let Obstacle::Cylinder(c) = o {
             assert!(c.x >= cfg.start_clearance, "{c:?}");
@@ -214,7 +219,7 @@ fn switching_alternates_canyon_and_forest() {
         seed: 25,
         ..Default::default()
     };
-    let s = Switching::new(cfg).unwrap();
+    let s = World::new(cfg).unwrap();
     let period = cfg.canyon_length + cfg.forest_length;
     for k in 0..5 {
         let c0 = k as f64 * period;
@@ -230,7 +235,7 @@ fn switching_alternates_canyon_and_forest() {
                 "wall in forest section {k}"
             );
         }
-        assert!(s.in_canyon(c0 + 1.0) && !s.in_canyon(f0 + 1.0));
+        assert!(cfg.in_canyon(c0 + 1.0) && !cfg.in_canyon(f0 + 1.0));
     }
     // The centre line is continuous through the transitions.
     let mut y = s.track_point(0.0).y;
