@@ -161,6 +161,13 @@ impl CanyonConfig {
     }
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Centre-line segments walked by the generators of this thread (the
+    /// work of a canyon query, counted by the tests).
+    pub(crate) static SEGMENTS_WALKED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 /// Generator state at joint `k` (start of segment `k`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Joint {
@@ -253,6 +260,8 @@ impl CanyonGen {
     }
 
     fn next_joint(&self, j: &Joint, heading: f64) -> Joint {
+        #[cfg(test)]
+        SEGMENTS_WALKED.with(|n| n.set(n.get() + 1));
         let (s, c) = heading.sin_cos();
         Joint {
             k: j.k + 1,

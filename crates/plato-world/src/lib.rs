@@ -54,8 +54,10 @@
 //! obstacles whatever the query order or advance pattern. [`Track::advance`]
 //! keeps the window `[x - behind, x + ahead]` (default 10 m / 40 m, see
 //! [`StreamingConfig`]; the [`StreamedWindow`]) indexed and drops the rest.
-//! The canyon is long but finite, so that a query costs bounded work
-//! wherever it is: it ends after [`MAX_CANYON_SEGMENTS`] segments.
+//! The sequential worlds are long but finite, so that a query costs bounded
+//! work wherever it is: the canyon ends after [`MAX_CANYON_SEGMENTS`]
+//! segments, the switching world after [`SwitchingConfig::section_pairs`]
+//! sections (both beyond 700 km at the defaults).
 //!
 //! ## Sensors and the streamed window
 //!

@@ -1,5 +1,6 @@
 //! Documented limits are enforced, and nothing past them fails silently:
-//! streaming windows, far canyon queries, invalid sphere radii.
+//! streaming windows, far canyon and switching queries, invalid sphere
+//! radii.
 
 use nalgebra::Vector3;
 use plato_world::prelude::*;
@@ -148,9 +149,47 @@ const PINNED: [(u64, u64); 6] = [
     (13879886205369680699, 4603272377516994100),
 ];
 
+/// The switching world repeats its pattern `section_pairs` times (all its
+/// canyon sections together at most `MAX_CANYON_SEGMENTS` random segments);
+/// past its end the world is open and the centre line keeps the last
+/// forest's y with heading 0. A query at 1e9 m used to generate every
+/// section up to there (over 30 s); the work it does now is bounded (counted
+/// in the crate's unit tests) and its answer is the end's.
+#[test]
+fn far_switching_queries_are_bounded_by_the_last_section() {
+    let cfg = SwitchingConfig::default();
+    assert_eq!(cfg.section_pairs(), 7410);
+    let end = cfg.end_x();
+    assert_eq!(end, 7410.0 * cfg.period());
+    let mut s = World::new(cfg).unwrap();
+    let beyond = s.track_point(1e9);
+    assert_eq!(beyond.heading, 0.0);
+    assert!(beyond.y.is_finite());
+    for x in [end, 2e9, 1e11, 1e12] {
+        assert_eq!(s.track_point(x), beyond, "x = {x}");
+    }
+    assert!(s.obstacles_in(1e9 - 10.0, 1e9 + 10.0).is_empty());
+    assert!(!cfg.in_canyon(1e9) && !cfg.in_canyon(end + 1.0));
+    let p = s.free_position(1e9, 1.5, 0.5).unwrap();
+    assert_eq!(p.y, beyond.y);
+    s.advance(&Vector3::new(1e9, beyond.y, 1.5));
+    assert!(s.obstacles().is_empty());
+    assert!(!s.collides(&p, 0.2));
+    // The last pair is an ordinary canyon and forest, the centre line
+    // continuous into the open world.
+    let last = end - cfg.period();
+    assert!(cfg.in_canyon(last + 1.0) && !cfg.in_canyon(last + cfg.canyon_length + 1.0));
+    let walls = s.obstacles_in(last + 5.0, last + 20.0);
+    assert!(walls.len() > 10 && walls.iter().all(|o| matches!(o, Obstacle::Wall(_))));
+    let trees = s.obstacles_in(end - 50.0, end);
+    assert!(trees.len() > 10 && trees.iter().all(|o| matches!(o, Obstacle::Cylinder(_))));
+    assert_eq!(s.track_point(end - 1e-6), beyond);
+}
+
 /// Bit-identical switching world for ordinary positions (experiment
 /// results must not change): centre line, obstacles and a free position
-/// recorded before the world types were merged.
+/// recorded before the world types were merged and the section bound was
+/// introduced (at af4e054).
 #[test]
 fn switching_world_is_pinned() {
     let s = World::new(SwitchingConfig {
