@@ -22,20 +22,21 @@ pub enum ObservationKind {
     /// body angular velocity (3) and a sensor (30 laser ranges or a 5 × 20
     /// camera image): 40 or 110 values (plus the command, if any).
     Sensor(SensorConfig),
-    /// "Full state" for the oracle-SLAM comparison: height above ground (1,
-    /// m), lateral offset from the track's centre line (1, m), orientation
-    /// (4), world linear velocity (3), body angular velocity (3) and a local
-    /// 2-D distance map (see [`LocalMapConfig`]).
+    /// "Full state" for the oracle-SLAM comparison: the state (by default
+    /// height above ground, lateral offset from the track's centre line,
+    /// orientation, world linear velocity, body angular velocity) and a
+    /// local 2-D distance map (see [`LocalMapConfig`]).
     FullState(LocalMapConfig),
 }
 
-/// A local 2-D distance map around the vehicle (oracle, for the full-state
-/// experiment): a `cells × cells` grid in the horizontal plane at the
-/// vehicle's height, centred on the vehicle and aligned with its heading
-/// (yaw), with the distance (m) from each cell centre to the nearest
-/// obstacle surface, clipped to `[−clip_m, clip_m]`. The ground is not part
-/// of the map. Row-major, rows along the heading (back to front), columns
-/// right to left.
+/// The full-state observation (oracle, for the full-state experiment): the
+/// state part ([`FullStateLayout`]) and a local 2-D distance map around
+/// the vehicle, a `cells × cells` grid in the horizontal plane at the
+/// vehicle's height, centred on the vehicle, with the distance (m) from each
+/// cell centre to the nearest obstacle surface, clipped to `[−clip_m,
+/// clip_m]`. The ground is not part of the map. Row-major: rows back to
+/// front, columns right to left, along the heading (yaw) or along the world
+/// axes ([`MapFrame`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LocalMapConfig {
@@ -45,6 +46,49 @@ pub struct LocalMapConfig {
     pub spacing_m: f64,
     /// Clipping distance (m), in `(0, 100]`. Default 3.
     pub clip_m: f64,
+    /// The map's axes. Default [`MapFrame::Heading`].
+    pub frame: MapFrame,
+    /// The state part. Default [`FullStateLayout::TrackRelative`].
+    pub state: FullStateLayout,
+}
+
+/// The axes of the full-state observation's local map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapFrame {
+    /// Rows along the vehicle's heading (yaw), columns to its left.
+    #[default]
+    Heading,
+    /// Rows along the world's +x, columns along +y (the map does not turn
+    /// with the vehicle).
+    World,
+}
+
+/// The state part of the full-state observation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FullStateLayout {
+    /// 12 values: height above the ground (m), lateral offset from the
+    /// track's centre line (m), orientation quaternion (4, scalar first,
+    /// `w ≥ 0`), world linear velocity (3, m/s), body angular velocity (3,
+    /// rad/s).
+    #[default]
+    TrackRelative,
+    /// The raw 13-entry state: world position (3, m; the along-track
+    /// coordinate grows without bound), orientation quaternion (4, scalar
+    /// first, `w ≥ 0`), world linear velocity (3, m/s), body angular
+    /// velocity (3, rad/s).
+    Raw,
+}
+
+impl FullStateLayout {
+    /// Number of values.
+    pub fn dim(self) -> usize {
+        match self {
+            FullStateLayout::TrackRelative => 12,
+            FullStateLayout::Raw => 13,
+        }
+    }
 }
 
 impl Default for LocalMapConfig {
@@ -53,6 +97,8 @@ impl Default for LocalMapConfig {
             cells: 7,
             spacing_m: 1.0,
             clip_m: 3.0,
+            frame: MapFrame::Heading,
+            state: FullStateLayout::TrackRelative,
         }
     }
 }

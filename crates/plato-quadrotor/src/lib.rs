@@ -85,8 +85,9 @@ mod quadrotor_task;
 mod trainer;
 
 pub use config::{
-    CommandConfig, DEFAULT_FIT_STEP_BUDGET, EvalConfig, FlightEnvelope, LocalMapConfig,
-    NoiseConfig, ObservationKind, ResetConfig, TrainerConfig, WorldSwitch, quadrotor_teacher,
+    CommandConfig, DEFAULT_FIT_STEP_BUDGET, EvalConfig, FlightEnvelope, FullStateLayout,
+    LocalMapConfig, MapFrame, NoiseConfig, ObservationKind, ResetConfig, TrainerConfig,
+    WorldSwitch, quadrotor_teacher,
 };
 pub use cost::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 pub use evaluation::{evaluate_policy, evaluation_world, trace_evaluation_flight};

@@ -8,11 +8,12 @@ use plato_world::{
 };
 use rand::RngCore;
 
-use crate::config::{LocalMapConfig, ObservationKind};
+use crate::config::{FullStateLayout, LocalMapConfig, MapFrame, ObservationKind};
 use plato_algos::AlgoError;
 
-/// Number of values of the full-state part (before the map):
-/// height, lateral offset, quaternion (4), world velocity (3), body angular velocity (3).
+/// Number of values of the default full-state part (before the map):
+/// height, lateral offset, quaternion (4), world velocity (3), body angular
+/// velocity (3); see [`FullStateLayout::dim`] for the others.
 pub const FULL_STATE_DIM: usize = 12;
 
 /// Builds observation vectors for one [`ObservationKind`].
@@ -71,7 +72,7 @@ impl QuadrotorObservation {
     pub fn dim(&self) -> usize {
         match &self.kind {
             Kind::Sensor(b) => b.dim(),
-            Kind::FullState(m) => FULL_STATE_DIM + m.cells * m.cells + self.command_dim,
+            Kind::FullState(m) => m.state.dim() + m.cells * m.cells + self.command_dim,
         }
     }
 
@@ -81,7 +82,7 @@ impl QuadrotorObservation {
     pub fn proprioceptive_dim(&self) -> usize {
         match &self.kind {
             Kind::Sensor(_) => Proprioception::DIM,
-            Kind::FullState(_) => FULL_STATE_DIM,
+            Kind::FullState(m) => m.state.dim(),
         }
     }
 
@@ -116,31 +117,48 @@ impl QuadrotorObservation {
                         ),
                     ));
                 }
-                let n = &self.noise;
                 let p = k.position;
-                let track = scene.track_point(p.x);
-                out[0] = p.z;
-                out[1] = p.y - track.y;
-                let q = &Proprioception::values(&k)[Proprioception::ORIENTATION..][..4];
-                for (i, c) in q.iter().enumerate() {
-                    out[2 + i] = c + gaussian(rng, n.orientation);
-                }
-                for i in 0..3 {
-                    out[6 + i] = k.linear_velocity[i] + gaussian(rng, n.linear_velocity);
-                    out[9 + i] = k.angular_velocity[i] + gaussian(rng, n.angular_velocity);
-                }
+                let lead = self.full_state(scene, &k, m.state, rng, out);
                 let cells = m.cells * m.cells;
-                local_map(
-                    scene,
-                    &p,
-                    &k.orientation,
-                    m,
-                    &mut out[FULL_STATE_DIM..FULL_STATE_DIM + cells],
-                );
-                out[FULL_STATE_DIM + cells..].copy_from_slice(command);
+                local_map(scene, &p, &k.orientation, m, &mut out[lead..lead + cells]);
+                out[lead + cells..].copy_from_slice(command);
                 Ok(())
             }
         }
+    }
+
+    /// Writes the state part of the full-state observation (with noise
+    /// on the orientation and velocities) and returns its length.
+    fn full_state(
+        &self,
+        scene: &dyn Scene,
+        k: &Kinematics,
+        layout: FullStateLayout,
+        rng: &mut dyn RngCore,
+        out: &mut [f64],
+    ) -> usize {
+        let n = &self.noise;
+        let p = k.position;
+        let at = match layout {
+            FullStateLayout::TrackRelative => {
+                out[0] = p.z;
+                out[1] = p.y - scene.track_point(p.x).y;
+                2
+            }
+            FullStateLayout::Raw => {
+                out[..3].copy_from_slice(p.as_slice());
+                3
+            }
+        };
+        let q = &Proprioception::values(k)[Proprioception::ORIENTATION..][..4];
+        for (i, c) in q.iter().enumerate() {
+            out[at + i] = c + gaussian(rng, n.orientation);
+        }
+        for i in 0..3 {
+            out[at + 4 + i] = k.linear_velocity[i] + gaussian(rng, n.linear_velocity);
+            out[at + 7 + i] = k.angular_velocity[i] + gaussian(rng, n.angular_velocity);
+        }
+        at + 10
     }
 
     /// Jacobian `∂o/∂dx` of the state-determined leading part of the
@@ -151,9 +169,9 @@ impl QuadrotorObservation {
     /// for MPC-GPS. The orientation and velocity blocks are plato-world's
     /// [`Proprioception::jacobian`], its columns mapped to the quadrotor's
     /// tangent indices.
-    pub fn state_jacobian(&self, x: &SVector<f64, 13>) -> SMatrix<f64, 12, 12> {
+    pub fn state_jacobian(&self, x: &SVector<f64, 13>) -> SMatrix<f64, 13, 12> {
         // Rows laid out as the observation's leading part; unused rows zero.
-        let mut j = SMatrix::<f64, 12, 12>::zeros();
+        let mut j = SMatrix::<f64, 13, 12>::zeros();
         let pj = Proprioception::jacobian(&kinematics(x));
         let columns = [
             (Proprioception::D_ROTATION, index::TANGENT_ROTATION),
@@ -170,16 +188,28 @@ impl QuadrotorObservation {
                         .copy_from(&pj.fixed_view::<{ Proprioception::DIM }, 3>(0, from));
                 }
             }
-            Kind::FullState(_) => {
-                let tr = index::TANGENT_ROTATION;
-                j[(0, 2)] = 1.0;
-                j[(1, 1)] = 1.0;
-                j.fixed_view_mut::<4, 3>(2, tr).copy_from(
-                    &pj.fixed_view::<4, 3>(Proprioception::ORIENTATION, Proprioception::D_ROTATION),
-                );
-                j.fixed_view_mut::<3, 3>(6, index::TANGENT_VELOCITY)
+            Kind::FullState(m) => {
+                // Height and lateral offset, or the position: the leading rows.
+                let at = match m.state {
+                    FullStateLayout::TrackRelative => {
+                        j[(0, index::TANGENT_POSITION + 2)] = 1.0;
+                        j[(1, index::TANGENT_POSITION + 1)] = 1.0;
+                        2
+                    }
+                    FullStateLayout::Raw => {
+                        j.fixed_view_mut::<3, 3>(0, index::TANGENT_POSITION)
+                            .copy_from(&nalgebra::Matrix3::identity());
+                        3
+                    }
+                };
+                j.fixed_view_mut::<4, 3>(at, index::TANGENT_ROTATION)
+                    .copy_from(&pj.fixed_view::<4, 3>(
+                        Proprioception::ORIENTATION,
+                        Proprioception::D_ROTATION,
+                    ));
+                j.fixed_view_mut::<3, 3>(at + 4, index::TANGENT_VELOCITY)
                     .copy_from(&nalgebra::Matrix3::identity());
-                j.fixed_view_mut::<3, 3>(9, index::TANGENT_ANGULAR_VELOCITY)
+                j.fixed_view_mut::<3, 3>(at + 7, index::TANGENT_ANGULAR_VELOCITY)
                     .copy_from(&nalgebra::Matrix3::identity());
             }
         }
@@ -206,7 +236,10 @@ fn local_map(
     out: &mut [f64],
 ) {
     let fwd = orientation * Vector3::x();
-    let yaw = fwd.y.atan2(fwd.x);
+    let yaw = match m.frame {
+        MapFrame::Heading => fwd.y.atan2(fwd.x),
+        MapFrame::World => 0.0,
+    };
     let (sy, cy) = yaw.sin_cos();
     let half = (m.cells / 2) as f64;
     // An obstacle whose bounding box is farther than the clip distance from

@@ -342,7 +342,7 @@ impl EpisodicTask<13, 12, 4> for QuadrotorTask {
 
     fn proprioceptive_jacobian(&self, x: &State, out: &mut DMatrix<f64>) {
         let j = self.observation.state_jacobian(x);
-        let rows = self.proprioceptive_dim().min(12).min(out.nrows());
+        let rows = self.proprioceptive_dim().min(13).min(out.nrows());
         for r in 0..rows {
             for c in 0..out.ncols().min(12) {
                 out[(r, c)] = j[(r, c)];
