@@ -11,5 +11,5 @@
 //! `results/canyon_camera/` (or `results/canyon_camera_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("canyon_camera")
+    plato::experiments::run_preset_example("canyon_camera")
 }

@@ -11,5 +11,5 @@
 //! `results/canyon_laser/` (or `results/canyon_laser_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("canyon_laser")
+    plato::experiments::run_preset_example("canyon_laser")
 }

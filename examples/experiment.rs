@@ -9,13 +9,13 @@
 //! ```
 //!
 //! Also `--out DIR`, `--seeds N`, `--serial`, `--help` (see
-//! `plato::experiments::cli::USAGE`). The schema of experiment files is in
+//! `plato::experiments::USAGE`). The schema of experiment files is in
 //! the `plato-experiments` crate documentation; the presets' files are in
 //! `crates/plato-experiments/presets/`.
 
 use std::process::ExitCode;
 
-use plato::experiments::cli::{CliArgs, USAGE, run_and_report};
+use plato::experiments::{CliArgs, USAGE, run_and_report};
 use plato::experiments::{Experiment, ExperimentError, load_preset};
 
 fn main() -> ExitCode {
@@ -31,13 +31,13 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     }
     if let Some(dir) = &args.claims {
-        return plato::experiments::claims::run_claims_command(dir);
+        return plato::experiments::run_claims_command(dir);
     }
     if let Some(dir) = &args.lambda_rule {
-        return plato::experiments::lambda_rule::run_lambda_rule_command(dir);
+        return plato::experiments::run_lambda_rule_command(dir);
     }
     if let Some(dir) = &args.report {
-        return plato::experiments::report::run_report_command(dir);
+        return plato::experiments::run_report_command(dir);
     }
     let (experiment, what) = match (&args.config, &args.preset) {
         (Some(path), None) => (Experiment::from_file(path), path.display().to_string()),

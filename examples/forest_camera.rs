@@ -15,7 +15,7 @@
 
 use std::process::ExitCode;
 
-use plato::experiments::cli::{CliArgs, USAGE, run_and_report};
+use plato::experiments::{CliArgs, USAGE, run_and_report};
 use plato::experiments::{ExperimentError, load_preset, run, write_report};
 
 fn main() -> ExitCode {

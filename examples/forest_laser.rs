@@ -11,5 +11,5 @@
 //! `results/forest_laser/` (or `results/forest_laser_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("forest_laser")
+    plato::experiments::run_preset_example("forest_laser")
 }

@@ -11,5 +11,5 @@
 //! `results/forest_laser_commands/` (or `results/forest_laser_commands_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("forest_laser_commands")
+    plato::experiments::run_preset_example("forest_laser_commands")
 }

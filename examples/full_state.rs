@@ -11,5 +11,5 @@
 //! `results/full_state_vs_observation/` (or `results/full_state_vs_observation_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("full_state_vs_observation")
+    plato::experiments::run_preset_example("full_state_vs_observation")
 }

@@ -11,5 +11,5 @@
 //! `results/lambda_sensitivity/` (or `results/lambda_sensitivity_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("lambda_sensitivity")
+    plato::experiments::run_preset_example("lambda_sensitivity")
 }

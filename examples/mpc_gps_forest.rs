@@ -11,5 +11,5 @@
 //! `results/mpc_gps_forest/` (or `results/mpc_gps_forest_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("mpc_gps_forest")
+    plato::experiments::run_preset_example("mpc_gps_forest")
 }

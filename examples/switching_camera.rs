@@ -11,5 +11,5 @@
 //! `results/switching_camera/` (or `results/switching_camera_paper/`).
 
 fn main() -> std::process::ExitCode {
-    plato::experiments::cli::run_preset_example("switching_camera")
+    plato::experiments::run_preset_example("switching_camera")
 }

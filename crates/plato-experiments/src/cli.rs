@@ -8,10 +8,12 @@ use std::process::ExitCode;
 
 use crate::config::{Experiment, SeedSpec};
 use crate::error::ExperimentError;
+use crate::merge::merge;
 use crate::presets::{Scale, preset};
 use crate::report::write_report;
+use crate::run_report::RunReport;
 use crate::runner::{RunOptions, run};
-use crate::shard::{Shard, merge};
+use crate::shard::Shard;
 use crate::summary::Summary;
 
 /// Help text.
@@ -65,13 +67,13 @@ pub struct CliArgs {
     /// `--preset NAME`: a preset.
     pub preset: Option<String>,
     /// `--claims DIR`: check the paper's claims on the run in `DIR`
-    /// instead of training (see [`crate::claims`]).
+    /// instead of training (see [`check_claims`](crate::check_claims)).
     pub claims: Option<PathBuf>,
     /// `--lambda-rule DIR`: apply the paper's rule for `λ` to the tuning
-    /// run in `DIR` instead of training (see [`crate::lambda_rule`]).
+    /// run in `DIR` instead of training (see [`choose_lambda`](crate::choose_lambda)).
     pub lambda_rule: Option<PathBuf>,
     /// `--report DIR`: write the summary and plots of the run in `DIR`
-    /// again (see [`crate::report::rewrite_report`]).
+    /// again (see [`rewrite_report`](crate::rewrite_report)).
     pub report: Option<PathBuf>,
     /// `--first-seed K`: seeds from `K`.
     pub first_seed: Option<u64>,
@@ -329,41 +331,8 @@ pub fn run_and_report(
         experiment.config.flight_time_s,
         experiment.output.display()
     );
-    let report = if args.merge {
-        let report = merge(experiment)?;
-        println!(
-            "merged the shards: {} records of {} jobs",
-            report.records.len(),
-            experiment.job_count()
-        );
-        report
-    } else {
-        let options = RunOptions {
-            shard: args.shard_or_env()?,
-            ..args.run_options()
-        };
-        let report = run(experiment, &options)?;
-        if report.reused > 0 || report.regenerated_jobs > 0 {
-            println!(
-                "resumed: {} stored records reused, {} computed ({} mismatches), {} jobs re-run \
-                 for a missing policy",
-                report.reused, report.computed, report.resume_mismatches, report.regenerated_jobs
-            );
-        }
-        if let Some(shard) = options.shard {
-            let files = shard.record_files(&experiment.output);
-            println!(
-                "shard {shard}: {} records in {}\n\n{}\nwall time {:.1} s; once every shard is \
-                 done, run the same command with --merge (instead of --shard) to write \
-                 records.jsonl, summary.md and the plots",
-                report.records.len(),
-                files.jsonl.display(),
-                Summary::new(Some(experiment), &report.records, crate::report::LEVEL).wall_text(),
-                report.wall_time_s
-            );
-            return Ok(());
-        }
-        report
+    let Some(report) = run_or_merge(experiment, args)? else {
+        return Ok(());
     };
     let picture = experiment
         .arms
@@ -396,4 +365,48 @@ pub fn run_and_report(
         println!("  {}", f.display());
     }
     Ok(())
+}
+
+/// The run (or the shard, or the merge with `--merge`) of
+/// [`run_and_report`]: the report of a run or a merge; `None` after a shard
+/// (which writes no summary), its records and wall-clock table printed.
+fn run_or_merge(
+    experiment: &Experiment,
+    args: &CliArgs,
+) -> Result<Option<RunReport>, ExperimentError> {
+    if args.merge {
+        let report = merge(experiment)?;
+        println!(
+            "merged the shards: {} records of {} jobs",
+            report.records.len(),
+            experiment.job_count()
+        );
+        return Ok(Some(report));
+    }
+    let options = RunOptions {
+        shard: args.shard_or_env()?,
+        ..args.run_options()
+    };
+    let report = run(experiment, &options)?;
+    if report.reused > 0 || report.regenerated_jobs > 0 {
+        println!(
+            "resumed: {} stored records reused, {} computed ({} mismatches), {} jobs re-run \
+             for a missing policy",
+            report.reused, report.computed, report.resume_mismatches, report.regenerated_jobs
+        );
+    }
+    let Some(shard) = options.shard else {
+        return Ok(Some(report));
+    };
+    let files = shard.record_files(&experiment.output);
+    println!(
+        "shard {shard}: {} records in {}\n\n{}\nwall time {:.1} s; once every shard is \
+         done, run the same command with --merge (instead of --shard) to write \
+         records.jsonl, summary.md and the plots",
+        report.records.len(),
+        files.jsonl.display(),
+        Summary::new(Some(experiment), &report.records, crate::report::LEVEL).wall_text(),
+        report.wall_time_s
+    );
+    Ok(None)
 }

@@ -92,7 +92,8 @@ pub enum ExperimentError {
         current: String,
     },
     /// A sharded run or a merge of shards found the output folder in a
-    /// state it cannot use (see [`crate::shard`]).
+    /// state it cannot use (see [`Shard`](crate::Shard) and
+    /// [`merge`](crate::merge)).
     #[error("{}: {message}", folder.display())]
     Shard {
         /// The output folder.
@@ -129,7 +130,18 @@ pub enum ExperimentError {
         #[source]
         source: Box<plato_algos::AlgoError>,
     },
-    /// A command-line argument is wrong (see [`crate::cli::USAGE`]).
+    /// Another run, merge or shard holds the output folder's lock (see
+    /// [`run_with`](crate::run_with), "Locks"): this one was refused
+    /// before touching any file.
+    #[error("{}: {message}", folder.display())]
+    Locked {
+        /// The output folder.
+        folder: PathBuf,
+        /// What was refused and who holds the folder (role, pid, host,
+        /// start time, command line).
+        message: String,
+    },
+    /// A command-line argument is wrong (see [`USAGE`](crate::USAGE)).
     #[error("{0}")]
     Usage(String),
 }

@@ -13,8 +13,8 @@ use plato_world::{Scene, svg};
 
 use crate::config::Experiment;
 use crate::error::ExperimentError;
+use crate::layout::policy_path;
 use crate::records::write_atomic;
-use crate::runner::policy_path;
 
 /// The path of one flight.
 #[derive(Debug, Clone, PartialEq)]

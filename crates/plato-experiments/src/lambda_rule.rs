@@ -1,17 +1,5 @@
-//! The paper's rule for choosing PLATO's KL weight, as a command over a
-//! tuning run: "start at λ = 0 and raise it until the teacher's task cost
-//! starts to rise" (Kahn et al. 2017, Sec. V).
-//!
-//! A tuning run holds several PLATO arms with different fixed `λ` (and,
-//! ideally, supervised learning: `λ = 0`, the reference). For every arm the
-//! per-seed mean of `mean_task_cost` (the executed trajectory's task cost
-//! per control step) over iterations `1..` (iteration 0 is the same
-//! supervised flight for every method) is averaged over seeds with a 95 %
-//! Student-t interval. The cost *rise* of an arm is its mean over the
-//! reference's mean, minus one. The chosen `λ` is the largest one such that
-//! no arm with a `λ` up to it rises by more than the tolerance (default
-//! [`DEFAULT_TOLERANCE`] = 10 %). Training crashes and the final MTTF are
-//! printed beside it, so the trade-off the rule makes is visible.
+//! The paper's rule for choosing PLATO's KL weight over a tuning run;
+//! documented on [`choose_lambda`].
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -99,7 +87,22 @@ impl LambdaChoice {
     }
 }
 
-/// Applies the rule to `records` of a run with `arms` (see the module docs).
+/// The paper's rule for choosing PLATO's KL weight, as a command over a
+/// tuning run: "start at λ = 0 and raise it until the teacher's task cost
+/// starts to rise" (Kahn et al. 2017, Sec. V).
+///
+/// A tuning run holds several PLATO arms with different fixed `λ` (and,
+/// ideally, supervised learning: `λ = 0`, the reference). For every arm the
+/// per-seed mean of `mean_task_cost` (the executed trajectory's task cost
+/// per control step) over iterations `1..` (iteration 0 is the same
+/// supervised flight for every method) is averaged over seeds with a 95 %
+/// Student-t interval. The cost *rise* of an arm is its mean over the
+/// reference's mean, minus one. The chosen `λ` is the largest one such that
+/// no arm with a `λ` up to it rises by more than the tolerance (default
+/// [`DEFAULT_TOLERANCE`] = 10 %). Training crashes and the final MTTF are
+/// printed beside it, so the trade-off the rule makes is visible.
+///
+/// This function applies the rule to `records` of a run with `arms`.
 ///
 /// # Errors
 /// [`ExperimentError::Invalid`] if the run has no PLATO arm with records.
@@ -108,57 +111,7 @@ pub fn choose_lambda(
     records: &[IterationRecord],
     tolerance: f64,
 ) -> Result<LambdaChoice, ExperimentError> {
-    let mut rows = Vec::new();
-    for arm in arms {
-        let lambda = match arm.method {
-            Method::Plato { lambda } => lambda,
-            Method::Supervised => 0.0,
-            _ => continue,
-        };
-        let mine: Vec<&IterationRecord> =
-            records.iter().filter(|r| r.method == arm.label).collect();
-        let Some(last) = mine.iter().map(|r| r.iteration).max() else {
-            continue;
-        };
-        let mut seeds: Vec<u64> = mine.iter().map(|r| r.seed).collect();
-        seeds.sort_unstable();
-        seeds.dedup();
-        let per_seed = |f: &dyn Fn(&[&IterationRecord]) -> f64| -> Vec<f64> {
-            seeds
-                .iter()
-                .map(|s| {
-                    let of_seed: Vec<&IterationRecord> = mine
-                        .iter()
-                        .copied()
-                        .filter(|r| r.seed == *s && r.iteration >= 1)
-                        .collect();
-                    f(&of_seed)
-                })
-                .collect()
-        };
-        let mean_of = |rs: &[&IterationRecord], g: &dyn Fn(&IterationRecord) -> f64| {
-            if rs.is_empty() {
-                f64::NAN
-            } else {
-                rs.iter().map(|r| g(r)).sum::<f64>() / rs.len() as f64
-            }
-        };
-        let cost = per_seed(&|rs| mean_of(rs, &|r| r.mean_task_cost));
-        let crashes = per_seed(&|rs| mean_of(rs, &|r| r.training_crashes as f64));
-        let finals: Vec<f64> = mine
-            .iter()
-            .filter(|r| r.iteration == last)
-            .map(|r| r.mttf_s)
-            .collect();
-        rows.push(LambdaRow {
-            label: arm.label.clone(),
-            lambda,
-            task_cost: mean_interval(&cost, 0.95),
-            rise: 0.0,
-            crashes_per_iteration: mean_interval(&crashes, 0.95),
-            final_mttf_s: mean_interval(&finals, 0.95),
-        });
-    }
+    let mut rows: Vec<LambdaRow> = arms.iter().filter_map(|a| lambda_row(a, records)).collect();
     if !rows.iter().any(|r| r.lambda > 0.0) {
         return Err(ExperimentError::invalid(
             "methods",
@@ -183,6 +136,57 @@ pub fn choose_lambda(
         reference: reference.label,
         tolerance,
         chosen,
+    })
+}
+
+/// The row of `arm` (PLATO or supervised, with records; else `None`):
+/// per-seed means over iterations `1..`, with 95 % intervals over seeds;
+/// `rise` is left 0.
+fn lambda_row(arm: &crate::config::Arm, records: &[IterationRecord]) -> Option<LambdaRow> {
+    let lambda = match arm.method {
+        Method::Plato { lambda } => lambda,
+        Method::Supervised => 0.0,
+        _ => return None,
+    };
+    let mine: Vec<&IterationRecord> = records.iter().filter(|r| r.method == arm.label).collect();
+    let last = mine.iter().map(|r| r.iteration).max()?;
+    let mut seeds: Vec<u64> = mine.iter().map(|r| r.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let per_seed = |f: &dyn Fn(&[&IterationRecord]) -> f64| -> Vec<f64> {
+        seeds
+            .iter()
+            .map(|s| {
+                let of_seed: Vec<&IterationRecord> = mine
+                    .iter()
+                    .copied()
+                    .filter(|r| r.seed == *s && r.iteration >= 1)
+                    .collect();
+                f(&of_seed)
+            })
+            .collect()
+    };
+    let mean_of = |rs: &[&IterationRecord], g: &dyn Fn(&IterationRecord) -> f64| {
+        if rs.is_empty() {
+            f64::NAN
+        } else {
+            rs.iter().map(|r| g(r)).sum::<f64>() / rs.len() as f64
+        }
+    };
+    let cost = per_seed(&|rs| mean_of(rs, &|r| r.mean_task_cost));
+    let crashes = per_seed(&|rs| mean_of(rs, &|r| r.training_crashes as f64));
+    let finals: Vec<f64> = mine
+        .iter()
+        .filter(|r| r.iteration == last)
+        .map(|r| r.mttf_s)
+        .collect();
+    Some(LambdaRow {
+        label: arm.label.clone(),
+        lambda,
+        task_cost: mean_interval(&cost, 0.95),
+        rise: 0.0,
+        crashes_per_iteration: mean_interval(&crashes, 0.95),
+        final_mttf_s: mean_interval(&finals, 0.95),
     })
 }
 

@@ -9,7 +9,7 @@
 //! Scope: orchestration only. Training and evaluation are
 //! [`plato_quadrotor::Trainer`]'s; worlds and pictures are `plato-world`'s. Not
 //! in scope: new algorithms, plotting backends other than SVG, a general
-//! command-line parser (the [`cli`] module parses the handful of flags the
+//! command-line parser ([`CliArgs`] parses the handful of flags the
 //! examples take).
 //!
 //! ## Example
@@ -125,41 +125,75 @@
 //! `experiment.toml`, `resolved.json` and `policies/`. [`write_report`] adds
 //! `summary.md`, `mttf.svg`, `crashes.svg` and `flight.svg`; [`write_claims`] tests
 //! the paper's claims on a finished folder and writes `claims.md` (see
-//! [`claims`]). See [`runner`]
-//! for determinism and resume semantics, [`shard`] for cluster sweeps split
-//! over machines and merged, [`summary`] and [`plato_algos::mean_interval`] for the intervals
-//! (and the wall-clock totals per phase), [`presets`] for each paper
-//! experiment's parameters.
+//! [`check_claims`]). See [`run_with`] for determinism, resume and lock
+//! semantics, [`Shard`] and [`merge`] for cluster sweeps split over machines
+//! and merged (and `docs/cluster.md`), [`Summary`] and
+//! [`plato_algos::mean_interval`] for the intervals (and the wall-clock
+//! totals per phase), [`PRESETS`] for each paper experiment's parameters.
+//!
+//! Every public item is re-exported here, at the crate root (the modules
+//! are private): `plato_experiments::Shard`, `plato_experiments::merge`, ….
 #![warn(missing_docs)]
 
-pub mod claims;
-pub mod cli;
-pub mod config;
-pub mod diagnostics_table;
-pub mod error;
-pub mod flight;
-pub mod lambda_rule;
-pub mod plots;
-pub mod presets;
-pub mod records;
-pub mod report;
-pub mod runner;
-pub mod shard;
-pub mod summary;
-pub mod survival;
+mod claims;
+mod cli;
+mod config;
+mod diagnostics_table;
+mod error;
+mod executor;
+mod flight;
+mod lambda_rule;
+mod layout;
+mod lock;
+mod merge;
+mod plots;
+mod presets;
+mod progress;
+mod records;
+mod report;
+mod run_report;
+mod runner;
+mod shard;
+mod summary;
+mod survival;
 
 pub use claims::{
-    ClaimOptions, ClaimResult, ClaimsReport, Comparison, Quantity, Verdict, check_claims,
-    check_claims_with, check_dir, check_dir_with, write_claims, write_claims_with,
+    Accept, CENSORED_SHARE, CLAIMS_FILE, ClaimOptions, ClaimResult, ClaimsReport, Comparison,
+    NON_INFERIORITY_MARGIN, Quantity, Sense, Verdict, check_claims, check_claims_with, check_dir,
+    check_dir_with, claim_verdict, compare, comparison_table, load_arms, markdown_table,
+    one_sample, run_claims_command, write_claims, write_claims_with,
 };
-pub use cli::CliArgs;
+pub use cli::{CliArgs, USAGE, run_and_report, run_preset, run_preset_example};
 pub use config::{
-    Arm, EvaluationSpec, Experiment, ExperimentConfig, MethodSpec, NoiseSpec, ObservationChoice,
-    SeedSpec, SensorKind, WorldKind,
+    Arm, EvaluationSpec, Experiment, ExperimentConfig, MAX_ECHO_CHARS, MAX_LAMBDA, MAX_METHODS,
+    MAX_SEEDS, MethodSpec, NoiseSpec, ObservationChoice, SeedSpec, SensorKind, WorldKind,
 };
+pub use diagnostics_table::diagnostics_markdown;
 pub use error::ExperimentError;
+pub use executor::{Job, JobExecutor, RecordSink, TrainerExecutor, iteration_work_steps};
+pub use flight::{FlightTrace, flight_svg, fly, write_flight_picture};
+pub use lambda_rule::{
+    DEFAULT_TOLERANCE, LambdaChoice, LambdaRow, choose_lambda, lambda_rule_dir,
+    run_lambda_rule_command,
+};
+pub use layout::{
+    CONFIG_FILE, HASH_FILE, LOCK_FILE, POLICY_DIR, RESOLVED_FILE, canonical_jobs, file_stem,
+    policy_path, sort_canonical,
+};
+pub use merge::merge;
+pub use plots::{
+    CRASHES_SVG, MTTF_SVG, Metric, PANELS_SVG, panel_groups, panels_svg, plot_svg, write_plots,
+};
 pub use presets::{PRESETS, Preset, Scale, load_preset, preset};
-pub use report::{Report, write_report};
-pub use runner::{JobExecutor, RunOptions, RunReport, TrainerExecutor, run, run_with};
-pub use shard::{Shard, merge};
+pub use records::{
+    CSV_FILE, JSONL_FILE, ReadRecords, RecordFiles, RecordKey, RecordWriter, csv_header, csv_line,
+    json_line, non_finite_text, parse_json_line, read_jsonl, read_run_folder, write_records,
+};
+pub use report::{
+    FLIGHT_SVG, LEVEL, Report, SUMMARY_FILE, rewrite_report, run_report_command, write_report,
+};
+pub use run_report::RunReport;
+pub use runner::{RunOptions, run, run_with, same_result};
+pub use shard::{MAX_SHARDS, Shard, shards_in};
 pub use summary::{Summary, SummaryRow, WallRow};
+pub use survival::{SURVIVAL_SVG, final_flight_times, survival_at, survival_svg};

@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::error::ExperimentError;
@@ -88,8 +89,12 @@ fn plot_error(name: &str, e: &dyn std::fmt::Display) -> ExperimentError {
     }
 }
 
+/// The chart of one panel, iteration (x) against the metric (y).
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 /// Draws `metric` for the methods at `methods` (indices into
-/// `summary.methods`, which also pick the colours) into `area`.
+/// `summary.methods`, which also pick the colours) into `area`: axes, the
+/// cap of the MTTF, one band, line and points per method, the legend.
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     summary: &Summary,
@@ -100,7 +105,30 @@ fn draw_panel<DB: DrawingBackend>(
     name: &str,
 ) -> Result<(), ExperimentError> {
     let err = |e: &dyn std::fmt::Display| plot_error(name, e);
-    let max_it = summary.rows.iter().map(|r| r.iteration).max().unwrap_or(0);
+    let mut chart = draw_axes(area, summary, metric, title, title_size).map_err(|e| err(&e))?;
+    // Bands are clipped to what the metric can be: [0, cap] for the MTTF,
+    // [0, inf) for crashes.
+    let top = match metric {
+        Metric::Mttf => summary.max_flight_time_s.unwrap_or(f64::INFINITY),
+        Metric::Crashes => f64::INFINITY,
+    };
+    for &k in methods {
+        let method = &summary.methods[k];
+        let pts = method_points(summary, metric, method, top);
+        draw_method(&mut chart, &pts, colour(k), method).map_err(|e| err(&e))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|e| err(&e))
+}
+
+/// The top of a panel's y axis: above the largest upper bound, or just
+/// above the flight-time cap for the MTTF (which cannot exceed it).
+fn y_axis_top(summary: &Summary, metric: Metric) -> f64 {
     let mut y_max = summary
         .rows
         .iter()
@@ -110,19 +138,28 @@ fn draw_panel<DB: DrawingBackend>(
     if metric == Metric::Mttf
         && let Some(cap) = summary.max_flight_time_s
     {
-        // The MTTF cannot exceed the cap: the axis ends just above it.
         y_max = cap;
     }
-    let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
-    let x0 = -0.3;
-    let x1 = max_it as f64 + 0.3;
+    if y_max > 0.0 { y_max * 1.08 } else { 1.0 }
+}
+
+/// A panel's chart with its caption, axes and mesh, and for the MTTF the
+/// flight-time cap as a grey line.
+fn draw_axes<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    summary: &Summary,
+    metric: Metric,
+    title: &str,
+    title_size: u32,
+) -> Result<Chart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let max_it = summary.rows.iter().map(|r| r.iteration).max().unwrap_or(0);
+    let (x0, x1) = (-0.3, max_it as f64 + 0.3);
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", title_size))
         .margin(14)
         .x_label_area_size(42)
         .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, 0.0..y_max)
-        .map_err(|e| err(&e))?;
+        .build_cartesian_2d(x0..x1, 0.0..y_axis_top(summary, metric))?;
     chart
         .configure_mesh()
         .x_desc("iteration")
@@ -130,69 +167,65 @@ fn draw_panel<DB: DrawingBackend>(
         .x_labels((max_it + 1).min(11))
         .x_label_formatter(&|x| format!("{x:.0}"))
         .light_line_style(WHITE.mix(0.0))
-        .draw()
-        .map_err(|e| err(&e))?;
+        .draw()?;
     if metric == Metric::Mttf
         && let Some(cap) = summary.max_flight_time_s
     {
-        chart
-            .draw_series(LineSeries::new(
-                [(x0, cap), (x1, cap)],
-                BLACK.mix(0.35).stroke_width(1),
-            ))
-            .map_err(|e| err(&e))?;
+        chart.draw_series(LineSeries::new(
+            [(x0, cap), (x1, cap)],
+            BLACK.mix(0.35).stroke_width(1),
+        ))?;
     }
-    // Bands are clipped to what the metric can be: [0, cap] for the MTTF,
-    // [0, inf) for crashes.
-    let top = match metric {
-        Metric::Mttf => summary.max_flight_time_s.unwrap_or(f64::INFINITY),
-        Metric::Crashes => f64::INFINITY,
-    };
-    for &k in methods {
-        let method = &summary.methods[k];
-        let c = colour(k);
-        let pts: Vec<(f64, f64, f64, f64)> = summary
-            .rows_of(method)
-            .map(|r| {
-                let (m, lo, hi) = metric.value(r);
-                (
-                    r.iteration as f64,
-                    m,
-                    lo.clamp(0.0, top),
-                    hi.clamp(0.0, top),
-                )
-            })
-            .filter(|(_, m, lo, hi)| m.is_finite() && lo.is_finite() && hi.is_finite())
-            .collect();
-        if pts.is_empty() {
-            continue;
-        }
-        let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
-        band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
-        if pts.iter().any(|p| p.3 > p.2) {
-            chart
-                .draw_series(std::iter::once(Polygon::new(band, c.mix(0.15))))
-                .map_err(|e| err(&e))?;
-        }
-        let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
-        chart
-            .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(method.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2)));
-        chart
-            .draw_series(PointSeries::of_element(line, 3, c, &|p, s, st| {
-                Circle::new(p, s, st.filled())
-            }))
-            .map_err(|e| err(&e))?;
+    Ok(chart)
+}
+
+/// `method`'s finite points `(iteration, mean, lower, upper)`, the bounds
+/// clipped to `[0, top]`.
+fn method_points(
+    summary: &Summary,
+    metric: Metric,
+    method: &str,
+    top: f64,
+) -> Vec<(f64, f64, f64, f64)> {
+    summary
+        .rows_of(method)
+        .map(|r| {
+            let (m, lo, hi) = metric.value(r);
+            (
+                r.iteration as f64,
+                m,
+                lo.clamp(0.0, top),
+                hi.clamp(0.0, top),
+            )
+        })
+        .filter(|(_, m, lo, hi)| m.is_finite() && lo.is_finite() && hi.is_finite())
+        .collect()
+}
+
+/// One method's band (if it has width), line (with its legend entry) and
+/// points, in colour `c`.
+fn draw_method<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    pts: &[(f64, f64, f64, f64)],
+    c: RGBColor,
+    label: &str,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    if pts.is_empty() {
+        return Ok(());
     }
+    let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.3)).collect();
+    band.extend(pts.iter().rev().map(|p| (p.0, p.2)));
+    if pts.iter().any(|p| p.3 > p.2) {
+        chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15))))?;
+    }
+    let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
     chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(|e| err(&e))?;
+        .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))?
+        .label(label.to_string())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2)));
+    chart.draw_series(PointSeries::of_element(line, 3, c, &|p, s, st| {
+        Circle::new(p, s, st.filled())
+    }))?;
     Ok(())
 }
 

@@ -517,7 +517,7 @@ impl RecordFiles {
 ///
 /// # Errors
 /// [`ExperimentError::Io`].
-pub fn write_all(dir: &Path, records: &[IterationRecord]) -> Result<(), ExperimentError> {
+pub fn write_records(dir: &Path, records: &[IterationRecord]) -> Result<(), ExperimentError> {
     RecordFiles::in_dir(dir).write_all(records)
 }
 

@@ -12,10 +12,10 @@ use crate::config::Experiment;
 use crate::diagnostics_table::diagnostics_markdown;
 use crate::error::ExperimentError;
 use crate::flight::{FlightTrace, write_flight_picture};
+use crate::layout::CONFIG_FILE;
 use crate::plots::write_plots;
 use crate::records::read_run_folder;
 use crate::records::write_atomic;
-use crate::runner::CONFIG_FILE;
 use crate::summary::Summary;
 use crate::survival::{SURVIVAL_SVG, survival_svg};
 

@@ -131,85 +131,17 @@ impl Summary {
                 .or_default()
                 .push(r);
         }
-        let mut methods: Vec<String> = experiment
-            .map(|e| e.arms.iter().map(|a| a.label.clone()).collect())
-            .unwrap_or_default();
-        let mut extra: Vec<String> = groups
-            .keys()
-            .map(|(m, _)| m.clone())
-            .filter(|m| !methods.contains(m))
-            .collect();
-        extra.sort();
-        extra.dedup();
-        methods.extend(extra);
-        methods.retain(|m| groups.keys().any(|(g, _)| g == m));
+        let methods = method_order(experiment, &groups);
         let mut rows = Vec::new();
         for m in &methods {
             for ((gm, it), rs) in &groups {
-                if gm != m {
-                    continue;
+                if gm == m {
+                    rows.push(summary_row(m, *it, rs, level));
                 }
-                // Sort by seed so that floating-point sums are order-independent.
-                let mut rs = rs.clone();
-                rs.sort_by_key(|r| r.seed);
-                let mttf: Vec<f64> = rs.iter().map(|r| r.mttf_s).collect();
-                let crashes: Vec<f64> = rs.iter().map(|r| r.training_crashes as f64).collect();
-                let exits: Vec<f64> = rs
-                    .iter()
-                    .map(|r| r.training_envelope_exits as f64)
-                    .collect();
-                let completed = rs
-                    .iter()
-                    .map(|r| {
-                        let n = r.eval_flight_times_s.len().max(1) as f64;
-                        r.eval_completed as f64 / n
-                    })
-                    .sum::<f64>()
-                    / rs.len().max(1) as f64;
-                rows.push(SummaryRow {
-                    method: m.clone(),
-                    iteration: *it,
-                    mttf_s: mean_interval(&mttf, level),
-                    crashes: mean_interval(&crashes, level),
-                    envelope_exits: mean_interval(&exits, level),
-                    mean_lambda: rs.iter().map(|r| r.mean_lambda).sum::<f64>()
-                        / rs.len().max(1) as f64,
-                    completed_fraction: completed,
-                    mean_distance_m: rs
-                        .iter()
-                        .map(|r| {
-                            let d = &r.eval_distances_m;
-                            d.iter().sum::<f64>() / d.len().max(1) as f64
-                        })
-                        .sum::<f64>()
-                        / rs.len().max(1) as f64,
-                });
             }
-        }
-        let mut wall: Vec<WallRow> = Vec::new();
-        let mut total = WallRow {
-            method: "all".into(),
-            ..WallRow::default()
-        };
-        for m in &methods {
-            let mut row = WallRow {
-                method: m.clone(),
-                ..WallRow::default()
-            };
-            // In key order, so that the sums do not depend on record order.
-            let mut rs: Vec<&IterationRecord> = records.iter().filter(|r| &r.method == m).collect();
-            rs.sort_by_key(|r| (r.seed, r.iteration));
-            for r in rs {
-                row.add(r);
-                total.add(r);
-            }
-            wall.push(row);
-        }
-        if !wall.is_empty() {
-            wall.push(total);
         }
         Summary {
-            wall,
+            wall: wall_rows(&methods, records),
             name: experiment
                 .map(|e| e.config.name.clone())
                 .unwrap_or_else(|| "experiment".into()),
@@ -413,4 +345,91 @@ fn fmt_interval(i: &Interval, decimals: usize) -> String {
         Some(h) => format!("{:.d$} ± {:.d$}", i.mean, h, d = decimals),
         None => format!("{:.d$}", i.mean, d = decimals),
     }
+}
+
+/// The methods with records, in display order: as in `experiment` (if
+/// given), then the others by name.
+fn method_order(
+    experiment: Option<&Experiment>,
+    groups: &BTreeMap<(String, usize), Vec<&IterationRecord>>,
+) -> Vec<String> {
+    let mut methods: Vec<String> = experiment
+        .map(|e| e.arms.iter().map(|a| a.label.clone()).collect())
+        .unwrap_or_default();
+    let mut extra: Vec<String> = groups
+        .keys()
+        .map(|(m, _)| m.clone())
+        .filter(|m| !methods.contains(m))
+        .collect();
+    extra.sort();
+    extra.dedup();
+    methods.extend(extra);
+    methods.retain(|m| groups.keys().any(|(g, _)| g == m));
+    methods
+}
+
+/// The row of method `m` at iteration `it` from its records `rs` (one per
+/// seed), intervals at confidence `level`.
+fn summary_row(m: &str, it: usize, rs: &[&IterationRecord], level: f64) -> SummaryRow {
+    // Sort by seed so that floating-point sums are order-independent.
+    let mut rs = rs.to_vec();
+    rs.sort_by_key(|r| r.seed);
+    let mttf: Vec<f64> = rs.iter().map(|r| r.mttf_s).collect();
+    let crashes: Vec<f64> = rs.iter().map(|r| r.training_crashes as f64).collect();
+    let exits: Vec<f64> = rs
+        .iter()
+        .map(|r| r.training_envelope_exits as f64)
+        .collect();
+    let completed = rs
+        .iter()
+        .map(|r| {
+            let n = r.eval_flight_times_s.len().max(1) as f64;
+            r.eval_completed as f64 / n
+        })
+        .sum::<f64>()
+        / rs.len().max(1) as f64;
+    SummaryRow {
+        method: m.to_string(),
+        iteration: it,
+        mttf_s: mean_interval(&mttf, level),
+        crashes: mean_interval(&crashes, level),
+        envelope_exits: mean_interval(&exits, level),
+        mean_lambda: rs.iter().map(|r| r.mean_lambda).sum::<f64>() / rs.len().max(1) as f64,
+        completed_fraction: completed,
+        mean_distance_m: rs
+            .iter()
+            .map(|r| {
+                let d = &r.eval_distances_m;
+                d.iter().sum::<f64>() / d.len().max(1) as f64
+            })
+            .sum::<f64>()
+            / rs.len().max(1) as f64,
+    }
+}
+
+/// The wall-clock totals of each method, then a row `all` (none without
+/// methods); sums in key order, so they do not depend on record order.
+fn wall_rows(methods: &[String], records: &[IterationRecord]) -> Vec<WallRow> {
+    let mut wall: Vec<WallRow> = Vec::new();
+    let mut total = WallRow {
+        method: "all".into(),
+        ..WallRow::default()
+    };
+    for m in methods {
+        let mut row = WallRow {
+            method: m.clone(),
+            ..WallRow::default()
+        };
+        let mut rs: Vec<&IterationRecord> = records.iter().filter(|r| &r.method == m).collect();
+        rs.sort_by_key(|r| (r.seed, r.iteration));
+        for r in rs {
+            row.add(r);
+            total.add(r);
+        }
+        wall.push(row);
+    }
+    if !wall.is_empty() {
+        wall.push(total);
+    }
+    wall
 }

@@ -8,13 +8,13 @@
 use std::path::Path;
 
 use plato_algos::IterationRecord;
-use plato_experiments::claims::{
+use plato_experiments::JSONL_FILE;
+use plato_experiments::{Arm, CliArgs, Experiment, ExperimentError, run};
+use plato_experiments::{
     CLAIMS_FILE, ClaimResult, Comparison, Verdict, check_claims, check_dir, comparison_table,
     markdown_table, write_claims,
 };
-use plato_experiments::records::{self, JSONL_FILE};
-use plato_experiments::runner::{CONFIG_FILE, RESOLVED_FILE};
-use plato_experiments::{Arm, CliArgs, Experiment, ExperimentError, run};
+use plato_experiments::{CONFIG_FILE, RESOLVED_FILE};
 
 use crate::common::{TWO_METHODS, quiet, scratch, tiny_toml};
 
@@ -647,7 +647,7 @@ fn write_hand_folder(dir: &Path) {
     let text = toml("forest", 4, FOREST, "");
     std::fs::write(dir.join(CONFIG_FILE), text).expect("write toml");
     let a = arms("forest", 4, FOREST, "");
-    records::write_all(dir, &forest_records(&a, 4)).expect("write records");
+    plato_experiments::write_records(dir, &forest_records(&a, 4)).expect("write records");
 }
 
 #[test]
@@ -659,7 +659,7 @@ fn folder_errors_name_the_file() {
     assert!(e.to_string().contains(JSONL_FILE), "{e}");
     // Records but no experiment file.
     let a = arms("forest", 4, FOREST, "");
-    records::write_all(&dir, &forest_records(&a, 4)).expect("write");
+    plato_experiments::write_records(&dir, &forest_records(&a, 4)).expect("write");
     let e = check_dir(&dir).expect_err("no config");
     assert!(e.to_string().contains(CONFIG_FILE), "{e}");
     // A corrupt experiment file.
@@ -698,7 +698,7 @@ fn a_hand_written_folder_is_checked_and_claims_md_written() {
 fn resolved_json_is_enough_without_the_experiment_file() {
     let dir = scratch("claims-resolved");
     let a = arms("forest", 4, FOREST, "");
-    records::write_all(&dir, &forest_records(&a, 4)).expect("write");
+    plato_experiments::write_records(&dir, &forest_records(&a, 4)).expect("write");
     let json = serde_json::to_string_pretty(&a).expect("serialise arms");
     std::fs::write(dir.join(RESOLVED_FILE), json).expect("write");
     let report = check_dir(&dir).expect("checked");

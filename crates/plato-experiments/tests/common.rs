@@ -105,9 +105,9 @@ pub struct Cheap {
 impl plato_experiments::JobExecutor for Cheap {
     fn run_job(
         &self,
-        job: &plato_experiments::runner::Job<'_>,
+        job: &plato_experiments::Job<'_>,
         _output: &std::path::Path,
-        sink: &mut plato_experiments::runner::RecordSink<'_>,
+        sink: &mut plato_experiments::RecordSink<'_>,
     ) -> Result<(), plato_experiments::ExperimentError> {
         for i in 0..job.iterations {
             let mttf = job.seed as f64 + i as f64 + job.arm_index as f64 / 2.0;

@@ -14,8 +14,8 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use plato_experiments::runner::{Job, RecordSink, policy_path};
 use plato_experiments::{ExperimentError, JobExecutor, RunOptions, TrainerExecutor, run, run_with};
+use plato_experiments::{Job, RecordSink, policy_path};
 
 use crate::common::scratch;
 use crate::runner::experiment;

@@ -1,8 +1,8 @@
 //! The paper's rule for lambda over a tuning run, on hand-made records.
 
 use plato_algos::IterationRecord;
-use plato_experiments::lambda_rule::{DEFAULT_TOLERANCE, choose_lambda, lambda_rule_dir};
 use plato_experiments::{Arm, Experiment, ExperimentError};
+use plato_experiments::{DEFAULT_TOLERANCE, choose_lambda, lambda_rule_dir};
 
 use crate::common::{record, scratch};
 

@@ -6,6 +6,7 @@ mod common;
 mod config;
 mod kill;
 mod lambda_rule;
+mod lock;
 mod presets;
 mod records;
 mod report;

@@ -1,8 +1,8 @@
 //! Record files: non-finite values round-trip, corrupt lines are named.
 
 use plato_algos::IterationRecord;
-use plato_experiments::records::{self, JSONL_FILE, RecordWriter, json_line};
-use plato_experiments::runner::same_result;
+use plato_experiments::same_result;
+use plato_experiments::{JSONL_FILE, RecordWriter, json_line};
 
 use plato_experiments::run_with;
 
@@ -39,8 +39,8 @@ fn bits(r: &IterationRecord) -> Vec<u64> {
 /// `r` written to a records file and read back.
 fn round_trip(r: &IterationRecord) -> IterationRecord {
     let dir = scratch(&format!("roundtrip-{}", r.method));
-    records::write_all(&dir, std::slice::from_ref(r)).expect("writes");
-    let mut read = records::read_jsonl(&dir.join(JSONL_FILE)).expect("reads");
+    plato_experiments::write_records(&dir, std::slice::from_ref(r)).expect("writes");
+    let mut read = plato_experiments::read_jsonl(&dir.join(JSONL_FILE)).expect("reads");
     assert_eq!(read.records.len(), 1, "the record is not dropped");
     read.records.remove(0)
 }
@@ -67,12 +67,13 @@ fn non_finite_values_round_trip_and_are_never_null() {
 #[test]
 fn non_finite_records_in_the_middle_and_at_the_end_of_a_file_are_read_back() {
     let dir = scratch("nonfinite-file");
-    records::write_all(&dir, &[non_finite(0), record("m", 1, 0, 1.0)]).expect("writes");
+    plato_experiments::write_records(&dir, &[non_finite(0), record("m", 1, 0, 1.0)])
+        .expect("writes");
     {
         let mut w = RecordWriter::append(&dir).expect("opens");
         w.write(&non_finite(1)).expect("appends");
     }
-    let read = records::read_jsonl(&dir.join(JSONL_FILE)).expect("readable");
+    let read = plato_experiments::read_jsonl(&dir.join(JSONL_FILE)).expect("readable");
     assert!(!read.dropped_partial_line, "the last record is not dropped");
     assert_eq!(read.records.len(), 3);
     assert_eq!(bits(&read.records[0]), bits(&non_finite(0)));
@@ -83,7 +84,7 @@ fn non_finite_records_in_the_middle_and_at_the_end_of_a_file_are_read_back() {
     assert!(legacy.contains("null"));
     let path = dir.join("legacy.jsonl");
     std::fs::write(&path, format!("{legacy}\n{legacy}\n")).expect("write");
-    let read = records::read_jsonl(&path).expect("legacy readable");
+    let read = plato_experiments::read_jsonl(&path).expect("legacy readable");
     assert_eq!(read.records.len(), 2);
     assert!(read.records[1].mttf_s.is_nan() && read.records[1].mean_teacher_kl.is_nan());
 }
@@ -99,13 +100,15 @@ fn a_corrupt_line_is_an_error_naming_the_file_and_the_line() {
         (format!("{good}\n{good}\n{}\n", &good[..10]), 3),
     ] {
         std::fs::write(&path, text).expect("write");
-        let msg = records::read_jsonl(&path).expect_err("corrupt").to_string();
+        let msg = plato_experiments::read_jsonl(&path)
+            .expect_err("corrupt")
+            .to_string();
         assert!(msg.contains(&format!("records.jsonl:{line}:")), "{msg}");
         assert!(msg.contains("corrupt record line"), "{msg}");
     }
     // A last line without its line break is an interrupted write: dropped.
     std::fs::write(&path, format!("{good}\n{}", &good[..10])).expect("write");
-    let read = records::read_jsonl(&path).expect("readable");
+    let read = plato_experiments::read_jsonl(&path).expect("readable");
     assert!(read.dropped_partial_line);
     assert_eq!(read.records.len(), 1);
 }

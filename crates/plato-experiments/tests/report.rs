@@ -1,8 +1,8 @@
 //! Reports written again from a finished folder (`--report DIR`).
 
-use plato_experiments::records::{JSONL_FILE, read_jsonl};
-use plato_experiments::report::{SUMMARY_FILE, rewrite_report, write_report};
 use plato_experiments::{Experiment, run};
+use plato_experiments::{JSONL_FILE, read_jsonl};
+use plato_experiments::{SUMMARY_FILE, rewrite_report, write_report};
 
 use crate::common::{TWO_METHODS, quiet, scratch, tiny_toml};
 

@@ -4,9 +4,9 @@
 use std::path::Path;
 
 use plato_algos::IterationRecord;
-use plato_experiments::records::{self, CSV_FILE, JSONL_FILE};
-use plato_experiments::runner::{HASH_FILE, POLICY_DIR, policy_path, same_result};
+use plato_experiments::{CSV_FILE, JSONL_FILE};
 use plato_experiments::{Experiment, ExperimentError, RunOptions, run, write_report};
+use plato_experiments::{HASH_FILE, POLICY_DIR, policy_path, same_result};
 
 use crate::common::{TWO_METHODS, scratch, tiny_toml};
 
@@ -36,7 +36,7 @@ fn assert_same(a: &[IterationRecord], b: &[IterationRecord]) {
 
 /// The jsonl file with `wall_time_s` zeroed, line by line.
 fn normalised_jsonl(dir: &Path) -> Vec<String> {
-    let read = records::read_jsonl(&dir.join(JSONL_FILE)).expect("readable");
+    let read = plato_experiments::read_jsonl(&dir.join(JSONL_FILE)).expect("readable");
     read.records
         .into_iter()
         .map(|mut r| {
@@ -182,9 +182,9 @@ struct Synthetic {
 impl plato_experiments::JobExecutor for Synthetic {
     fn run_job(
         &self,
-        job: &plato_experiments::runner::Job<'_>,
+        job: &plato_experiments::Job<'_>,
         _output: &Path,
-        sink: &mut plato_experiments::runner::RecordSink<'_>,
+        sink: &mut plato_experiments::RecordSink<'_>,
     ) -> Result<(), ExperimentError> {
         for i in 0..job.iterations {
             if job.arm.label == self.fail_label && job.seed == self.fail_seed && i == 1 {
@@ -241,7 +241,7 @@ fn a_failing_job_is_reported_and_the_other_jobs_records_are_kept() {
     let err = plato_experiments::run_with(&e, &options(true, false), &exec).expect_err("fails");
     assert!(err.to_string().contains("synthetic failure"), "{err}");
     assert!(err.to_string().contains("seed 4"), "{err}");
-    let stored = records::read_jsonl(&dir.join(JSONL_FILE)).expect("readable");
+    let stored = plato_experiments::read_jsonl(&dir.join(JSONL_FILE)).expect("readable");
     // 3 complete jobs of 2 iterations + the first iteration of the failed one.
     assert_eq!(stored.records.len(), 7);
     // Resuming with a working executor completes only what is missing.

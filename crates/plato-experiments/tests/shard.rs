@@ -3,11 +3,11 @@
 
 use std::path::Path;
 
-use plato_experiments::records::{self, JSONL_FILE};
-use plato_experiments::runner::{HASH_FILE, iteration_work_steps, policy_path};
+use plato_experiments::JSONL_FILE;
 use plato_experiments::{
     Experiment, ExperimentError, RunOptions, Shard, Summary, merge, run, run_with, write_report,
 };
+use plato_experiments::{HASH_FILE, iteration_work_steps, policy_path};
 
 use crate::common::{Cheap, quiet, scratch, tiny_toml};
 
@@ -66,7 +66,10 @@ fn shards_then_merge_equal_a_single_machine_run() {
     let sizes: Vec<usize> = (0..4)
         .map(|k| {
             let f = shard(k, 4).record_files(&dir);
-            records::read_jsonl(&f.jsonl).expect("r").records.len()
+            plato_experiments::read_jsonl(&f.jsonl)
+                .expect("r")
+                .records
+                .len()
         })
         .collect();
     assert_eq!(sizes, vec![4, 4, 2, 2]);
@@ -290,7 +293,7 @@ fn progress_counts_control_steps_and_counts_skipped_jobs_as_done() {
     assert_eq!(full.work_done_at_start_steps, 0);
     // Keep 5 complete jobs and one iteration of the sixth: that job is re-run
     // from its start (no trainer checkpoint), so only 5 jobs count as done.
-    records::write_all(&dir, &full.records[..11]).expect("write");
+    plato_experiments::write_records(&dir, &full.records[..11]).expect("write");
     let resumed = run_with(&e, &quiet(true), &Cheap { nan_seed: None }).expect("resumes");
     assert_eq!(resumed.work_total_steps, full.work_total_steps);
     assert_eq!(resumed.work_done_at_start_steps, 5 * 2 * per_iteration);

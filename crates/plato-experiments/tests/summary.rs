@@ -3,7 +3,7 @@
 use plato_algos::IterationRecord;
 use plato_algos::student_t_quantile;
 use plato_experiments::Summary;
-use plato_experiments::plots::{Metric, panel_groups, panels_svg, plot_svg};
+use plato_experiments::{Metric, panel_groups, panels_svg, plot_svg};
 
 fn record(method: &str, seed: u64, iteration: usize, mttf: f64, crashes: usize) -> IterationRecord {
     {
@@ -164,7 +164,7 @@ fn panels_group_methods_with_plato_in_each() {
 /// flights that lasted longer than t.
 #[test]
 fn survival_pools_the_last_iteration_flights() {
-    use plato_experiments::survival::{final_flight_times, survival_at, survival_svg};
+    use plato_experiments::{final_flight_times, survival_at, survival_svg};
     let mut rs = records();
     // The record helper gives two flights of `mttf` s each.
     let plato = final_flight_times(&rs, "plato");

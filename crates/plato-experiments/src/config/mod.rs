@@ -3,10 +3,10 @@
 //!
 //! See the [crate documentation](crate) for the schema with an example file.
 //!
-//! Submodules by concept: the file schema ([`schema`]), seeds ([`seeds`]),
+//! Submodules by concept: the file schema (`schema`), seeds (`seeds`),
 //! parsing with short errors and shape checks (`parse`), the `[trainer]`
 //! overlay (`overlay`) and the resolution into an [`Experiment`]
-//! (`resolve`). Everything public is re-exported here.
+//! (`resolve`). Everything public is re-exported here and at the crate root.
 
 use std::path::PathBuf;
 
@@ -17,8 +17,8 @@ use serde::Serialize;
 mod overlay;
 mod parse;
 mod resolve;
-pub mod schema;
-pub mod seeds;
+mod schema;
+mod seeds;
 
 pub use parse::MAX_ECHO_CHARS;
 pub use schema::{

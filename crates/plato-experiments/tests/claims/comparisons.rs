@@ -3,7 +3,7 @@
 //! each edge of the four-way verdict, and the censoring rule.
 
 use plato_algos::student_t_quantile;
-use plato_experiments::claims::Comparison;
+use plato_experiments::Comparison;
 
 use super::*;
 

@@ -2,7 +2,7 @@
 //! conditions and other PLATO arms are never baselines, PLATO with λ = 0
 //! is one, and the PLATO arm can be chosen by label.
 
-use plato_experiments::claims::{ClaimOptions, check_claims_with, check_dir_with};
+use plato_experiments::{ClaimOptions, check_claims_with, check_dir_with};
 
 use super::*;
 
@@ -144,7 +144,7 @@ fn a_folder_is_checked_against_the_chosen_plato_arm() {
     let dir = scratch("claims-primary");
     std::fs::write(dir.join(CONFIG_FILE), toml("forest", 3, TWO_PLATOS, "")).expect("write");
     let a = arms("forest", 3, TWO_PLATOS, "");
-    records::write_all(&dir, &plain(&a)).expect("write records");
+    plato_experiments::write_records(&dir, &plain(&a)).expect("write records");
     let options = ClaimOptions {
         margin: 0.5,
         ..ClaimOptions::with_primary("new default")

@@ -3,7 +3,7 @@
 //! drops), claim 5 (after the switch, both parts) and claim 9 (the
 //! mixtures fail significantly more than PLATO).
 
-use plato_experiments::claims::Comparison;
+use plato_experiments::Comparison;
 
 use super::*;
 

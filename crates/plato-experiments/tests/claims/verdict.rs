@@ -4,7 +4,7 @@
 
 use plato_algos::Interval;
 use plato_experiments::Verdict;
-use plato_experiments::claims::{
+use plato_experiments::{
     Accept, Comparison, NON_INFERIORITY_MARGIN, Sense, claim_verdict, compare, one_sample,
 };
 
