@@ -196,3 +196,8 @@ pub use training_method::{
     ActionSource, Actor, Choice, Controller, Controllers, MAX_LAMBDA, StepContext, Teacher,
     TrainingMethod, paper_choice,
 };
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

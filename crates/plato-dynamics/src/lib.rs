@@ -110,3 +110,8 @@ pub use dynamics::Dynamics;
 pub use error::DynamicsError;
 pub use pendulum::{Pendulum, PendulumParams};
 pub use quadrotor::{Quadrotor, QuadrotorParams};
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -197,3 +197,8 @@ pub use runner::{RunOptions, run, run_with, same_result};
 pub use shard::{MAX_SHARDS, Shard, shards_in};
 pub use summary::{Summary, SummaryRow, WallRow};
 pub use survival::{SURVIVAL_SVG, final_flight_times, survival_at, survival_svg};
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

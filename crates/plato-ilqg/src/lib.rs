@@ -208,3 +208,8 @@ pub use prior::{
 };
 pub use problem::Problem;
 pub use solver::{Ilqg, IterationReport, Session, Solution, SolveStats, Termination};
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -162,3 +162,8 @@ pub use error::{FormatSource, PolicyError};
 pub use io::{FORMAT_NAME, FORMAT_VERSION};
 pub use mlp::{COVARIANCE_EIGEN_FLOOR, GaussianMlp, ZERO_STD_RELATIVE};
 pub use train::{AdamFitter, TrainReport, covariance_from_precisions};
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -94,3 +94,8 @@ pub use flight::NoFreePosition;
 pub use observation::{FULL_STATE_DIM, QuadrotorObservation};
 pub use quadrotor_task::QuadrotorTask;
 pub use trainer::{QuadrotorTaskTrainer, Trainer, train};
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
