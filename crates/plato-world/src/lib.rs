@@ -247,3 +247,8 @@ pub mod prelude {
     pub use crate::scene::{Geometry, ObstacleListing, Scene, Track};
     pub use crate::sensors::Sensor;
 }
+
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
