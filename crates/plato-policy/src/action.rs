@@ -2,7 +2,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::PolicyError;
+use crate::error::PolicyError;
 
 /// A Gaussian over the `NU` controls: `N(mean, covariance)`.
 ///

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::PolicyError;
+use crate::error::PolicyError;
 
 /// Largest accepted hidden-layer width.
 pub const MAX_WIDTH: usize = 4096;

@@ -2,7 +2,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::PolicyError;
+use crate::error::PolicyError;
 
 /// Relative tolerance of the symmetry test on pushed precisions.
 pub const SYMMETRY_TOLERANCE: f64 = 1e-9;

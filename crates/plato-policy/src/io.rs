@@ -7,9 +7,11 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
 
-use crate::config::MAX_OBSERVATION_DIM;
-use crate::mlp::{Normalisation, layer_layout};
-use crate::{GaussianMlp, PolicyError};
+use crate::config::{MAX_OBSERVATION_DIM, MlpConfig};
+use crate::error::PolicyError;
+use crate::layout::layer_layout;
+use crate::mlp::GaussianMlp;
+use crate::normalisation::Normalisation;
 
 /// The `format` tag written into every model file.
 pub const FORMAT_NAME: &str = "plato-policy/gaussian-mlp";
@@ -23,7 +25,7 @@ struct ModelFile {
     version: u64,
     action_dim: usize,
     observation_dim: usize,
-    config: crate::MlpConfig,
+    config: MlpConfig,
     normalised: bool,
     input_mean: Vec<f64>,
     input_std: Vec<f64>,
@@ -109,6 +111,44 @@ impl ModelFile {
             None => Ok(file),
         }
     }
+
+    /// Checks the dimensions, finiteness and scales of the fields read.
+    fn validate<const NU: usize>(&self) -> Result<(), PolicyError> {
+        if self.observation_dim == 0 || self.observation_dim > MAX_OBSERVATION_DIM {
+            return Err(corrupt(format!(
+                "field `observation_dim` = {}: expected 1..=1048576",
+                self.observation_dim
+            )));
+        }
+        self.config
+            .validate()
+            .map_err(|e| corrupt_because("field `config`", e))?;
+        let d = self.observation_dim;
+        for (what, v, len) in [
+            ("input_mean", &self.input_mean, d),
+            ("input_std", &self.input_std, d),
+            ("output_mean", &self.output_mean, NU),
+            ("output_std", &self.output_std, NU),
+            ("covariance", &self.covariance, NU * NU),
+        ] {
+            if v.len() != len {
+                return Err(corrupt(format!(
+                    "field `{what}` has length {}, expected {len}",
+                    v.len()
+                )));
+            }
+            all_finite(what, v)?;
+        }
+        all_normal_positive("input_std", &self.input_std)?;
+        all_normal_positive("output_std", &self.output_std)?;
+        if !(self.precision_scale.is_finite() && self.precision_scale > 0.0) {
+            return Err(corrupt(format!(
+                "field `precision_scale` = {:e}: expected a finite value > 0",
+                self.precision_scale
+            )));
+        }
+        Ok(())
+    }
 }
 
 impl<const NU: usize> GaussianMlp<NU> {
@@ -174,39 +214,8 @@ impl<const NU: usize> GaussianMlp<NU> {
                 found: f.action_dim,
             });
         }
-        if f.observation_dim == 0 || f.observation_dim > MAX_OBSERVATION_DIM {
-            return Err(corrupt(format!(
-                "field `observation_dim` = {}: expected 1..=1048576",
-                f.observation_dim
-            )));
-        }
-        f.config
-            .validate()
-            .map_err(|e| corrupt_because("field `config`", e))?;
+        f.validate::<NU>()?;
         let d = f.observation_dim;
-        for (what, v, len) in [
-            ("input_mean", &f.input_mean, d),
-            ("input_std", &f.input_std, d),
-            ("output_mean", &f.output_mean, NU),
-            ("output_std", &f.output_std, NU),
-            ("covariance", &f.covariance, NU * NU),
-        ] {
-            if v.len() != len {
-                return Err(corrupt(format!(
-                    "field `{what}` has length {}, expected {len}",
-                    v.len()
-                )));
-            }
-            all_finite(what, v)?;
-        }
-        all_normal_positive("input_std", &f.input_std)?;
-        all_normal_positive("output_std", &f.output_std)?;
-        if !(f.precision_scale.is_finite() && f.precision_scale > 0.0) {
-            return Err(corrupt(format!(
-                "field `precision_scale` = {:e}: expected a finite value > 0",
-                f.precision_scale
-            )));
-        }
         let mut sizes = Vec::with_capacity(f.config.hidden.len() + 2);
         sizes.push(d);
         sizes.extend_from_slice(&f.config.hidden);

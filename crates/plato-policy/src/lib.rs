@@ -148,17 +148,29 @@
 
 mod action;
 mod batch;
-pub mod config;
+mod config;
+mod covariance;
 mod dataset;
 mod error;
 mod io;
+mod jacobian;
+mod layout;
+mod loss;
+mod matmul;
 mod mlp;
+mod normalisation;
+mod real;
 mod train;
 
 pub use action::{GaussianAction, Policy};
-pub use config::{Activation, Arithmetic, MlpConfig, TrainConfig};
+pub use config::{
+    Activation, Arithmetic, MAX_HIDDEN_LAYERS, MAX_OBSERVATION_DIM, MAX_WIDTH, MlpConfig,
+    TrainConfig,
+};
+pub use covariance::{COVARIANCE_EIGEN_FLOOR, covariance_from_precisions};
 pub use dataset::{Dataset, PSD_TOLERANCE, SYMMETRY_TOLERANCE, Sample};
 pub use error::{FormatSource, PolicyError};
 pub use io::{FORMAT_NAME, FORMAT_VERSION};
-pub use mlp::{COVARIANCE_EIGEN_FLOOR, GaussianMlp, ZERO_STD_RELATIVE};
-pub use train::{AdamFitter, TrainReport, covariance_from_precisions};
+pub use mlp::GaussianMlp;
+pub use normalisation::ZERO_STD_RELATIVE;
+pub use train::{AdamFitter, TrainReport};

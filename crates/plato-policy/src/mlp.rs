@@ -2,55 +2,18 @@
 
 use std::cell::RefCell;
 
-use nalgebra::{DMatrix, SMatrix, SVector};
+use nalgebra::{SMatrix, SVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::batch::BatchWork;
+use crate::action::{GaussianAction, Policy};
+use crate::batch::PassModel;
 use crate::config::{Activation, MlpConfig};
-use crate::{Dataset, GaussianAction, Policy, PolicyError};
-
-/// A standard deviation at or below `ZERO_STD_RELATIVE · max(1, |mean|)` is
-/// treated as zero: that dimension gets scale 1 (centred, not scaled).
-pub const ZERO_STD_RELATIVE: f64 = 1e-8;
-
-/// Eigenvalues of the average precision below `COVARIANCE_EIGEN_FLOOR · λ_max`
-/// are raised to that value before inverting (so a never-supervised control
-/// direction gets a large but finite variance).
-pub const COVARIANCE_EIGEN_FLOOR: f64 = 1e-9;
-
-/// Number of samples processed together by [`GaussianMlp::loss`] and
-/// [`GaussianMlp::loss_and_gradient`].
-pub(crate) const EVAL_CHUNK: usize = 256;
-
-/// Input whitening, output scaling and precision scale, frozen at the first fit.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Normalisation<const NU: usize> {
-    pub fitted: bool,
-    pub input_mean: Vec<f64>,
-    pub input_std: Vec<f64>,
-    /// `1 / input_std`, derived.
-    pub input_inv_std: Vec<f64>,
-    pub output_mean: SVector<f64, NU>,
-    pub output_std: SVector<f64, NU>,
-    /// `c`: mean of `tr(S P S) / NU` over the first fit's data.
-    pub precision_scale: f64,
-}
-
-impl<const NU: usize> Normalisation<NU> {
-    fn identity(observation_dim: usize) -> Self {
-        Self {
-            fitted: false,
-            input_mean: vec![0.0; observation_dim],
-            input_std: vec![1.0; observation_dim],
-            input_inv_std: vec![1.0; observation_dim],
-            output_mean: SVector::zeros(),
-            output_std: SVector::repeat(1.0),
-            precision_scale: 1.0,
-        }
-    }
-}
+use crate::dataset::Dataset;
+use crate::error::PolicyError;
+use crate::layout::layer_layout;
+use crate::normalisation::Normalisation;
 
 /// A conditionally Gaussian policy `π_θ(u | o) = N(μ_θ(o), Σ_θ)` whose mean is
 /// a fully connected network and whose covariance is the closed-form
@@ -93,7 +56,7 @@ thread_local! {
     static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
-fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+pub(crate) fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
     SCRATCH.with(|cell| {
         let mut buf = cell.borrow_mut();
         if buf.len() < len {
@@ -127,16 +90,6 @@ fn affine(w: &[f64], b: &[f64], x: &[f64], z: &mut [f64]) {
             }
         }
     }
-}
-
-pub(crate) fn layer_layout(sizes: &[usize]) -> (Vec<usize>, usize) {
-    let mut offsets = Vec::with_capacity(sizes.len().saturating_sub(1));
-    let mut n = 0;
-    for w in sizes.windows(2) {
-        offsets.push(n);
-        n += w[0] * w[1] + w[1];
-    }
-    (offsets, n)
 }
 
 impl<const NU: usize> GaussianMlp<NU> {
@@ -301,61 +254,16 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// model is unchanged on error.
     pub fn fit_normalisation(&mut self, data: &Dataset<NU>) -> Result<(), PolicyError> {
         self.check_data(data)?;
-        let n = data.len() as f64;
-        let d = self.observation_dim;
-        let mut mean = vec![0.0; d];
-        for o in data.observations_flat().chunks_exact(d) {
-            for (m, v) in mean.iter_mut().zip(o) {
-                *m += v;
-            }
-        }
-        mean.iter_mut().for_each(|m| *m /= n);
-        let mut var = vec![0.0; d];
-        for o in data.observations_flat().chunks_exact(d) {
-            for ((s, v), m) in var.iter_mut().zip(o).zip(&mean) {
-                *s += (v - m) * (v - m);
-            }
-        }
-        let std: Vec<f64> = var
-            .iter()
-            .zip(&mean)
-            .map(|(s, m)| effective_std((s / n).sqrt(), *m))
-            .collect();
-        let mut out_mean = SVector::<f64, NU>::zeros();
-        for mu in data.means_flat().chunks_exact(NU) {
-            for (m, v) in out_mean.iter_mut().zip(mu) {
-                *m += v;
-            }
-        }
-        out_mean /= n;
-        let mut out_var = SVector::<f64, NU>::zeros();
-        for mu in data.means_flat().chunks_exact(NU) {
-            for ((s, v), m) in out_var.iter_mut().zip(mu).zip(out_mean.iter()) {
-                *s += (v - m) * (v - m);
-            }
-        }
-        let out_std =
-            SVector::<f64, NU>::from_fn(|k, _| effective_std((out_var[k] / n).sqrt(), out_mean[k]));
-        let mut c = 0.0;
-        for p in data.precisions_flat().chunks_exact(NU * NU) {
-            for k in 0..NU {
-                c += out_std[k] * out_std[k] * p[k * NU + k];
-            }
-        }
-        c /= n * NU as f64;
-        if !(c.is_finite() && c > 0.0) {
-            return Err(PolicyError::DegeneratePrecision);
-        }
-        self.norm = Normalisation {
-            fitted: true,
-            input_inv_std: std.iter().map(|s| 1.0 / s).collect(),
-            input_mean: mean,
-            input_std: std,
-            output_mean: out_mean,
-            output_std: out_std,
-            precision_scale: c,
-        };
+        self.norm = Normalisation::from_data(data)?;
         Ok(())
+    }
+
+    /// The view of the model that the batched passes read.
+    pub(crate) fn pass_model(&self) -> PassModel<'_, NU> {
+        PassModel {
+            activation: self.config.activation,
+            norm: &self.norm,
+        }
     }
 
     pub(crate) fn check_data(&self, data: &Dataset<NU>) -> Result<(), PolicyError> {
@@ -372,7 +280,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         Ok(())
     }
 
-    fn check_observation(&self, observation: &[f64]) -> Result<(), PolicyError> {
+    pub(crate) fn check_observation(&self, observation: &[f64]) -> Result<(), PolicyError> {
         if observation.len() != self.observation_dim {
             return Err(PolicyError::DimensionMismatch {
                 what: "observation",
@@ -390,7 +298,7 @@ impl<const NU: usize> GaussianMlp<NU> {
     }
 
     /// Scratch length of a single-sample forward pass storing all activations.
-    fn forward_len(&self) -> usize {
+    pub(crate) fn forward_len(&self) -> usize {
         self.sizes.iter().sum()
     }
 
@@ -404,7 +312,7 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// layers' units from the first hidden layer, output layer last). ReLU
     /// maps NaN to 0, so without these checks an overflow inside the network
     /// could come out as a finite, meaningless mean.
-    fn forward_into(
+    pub(crate) fn forward_into(
         &self,
         observation: &[f64],
         buf: &mut [f64],
@@ -454,7 +362,10 @@ impl<const NU: usize> GaussianMlp<NU> {
         }))
     }
 
-    fn finish_action(&self, mean: SVector<f64, NU>) -> Result<GaussianAction<NU>, PolicyError> {
+    pub(crate) fn finish_action(
+        &self,
+        mean: SVector<f64, NU>,
+    ) -> Result<GaussianAction<NU>, PolicyError> {
         if let Some(index) = mean.iter().position(|v| !v.is_finite()) {
             return Err(PolicyError::NonFinite {
                 what: "policy mean",
@@ -465,203 +376,6 @@ impl<const NU: usize> GaussianMlp<NU> {
             mean,
             covariance: self.covariance,
         })
-    }
-
-    /// The action at `observation` and the Jacobian `∂μ_θ/∂o` (`NU ×
-    /// observation_dim`, raw control units per observation unit) written into
-    /// `out`, computed by backpropagating each output through the network
-    /// (one pass per control). Used to linearise the policy (MPC-GPS).
-    ///
-    /// `out` must already have shape `NU × observation_dim` (it is not
-    /// resized, so no allocation happens). At a ReLU kink the derivative is
-    /// taken as 0.
-    ///
-    /// # Errors
-    /// As [`act`](Policy::act), plus [`PolicyError::DimensionMismatch`] if
-    /// `out` has the wrong shape.
-    pub fn mean_jacobian(
-        &self,
-        observation: &[f64],
-        out: &mut DMatrix<f64>,
-    ) -> Result<GaussianAction<NU>, PolicyError> {
-        if out.nrows() != NU || out.ncols() != self.observation_dim {
-            return Err(PolicyError::DimensionMismatch {
-                what: "jacobian output (rows * cols)",
-                expected: NU * self.observation_dim,
-                found: out.nrows() * out.ncols(),
-            });
-        }
-        self.mean_jacobian_to_slice(observation, out.as_mut_slice())
-    }
-
-    /// As [`mean_jacobian`](Self::mean_jacobian), writing the `NU ×
-    /// observation_dim` Jacobian column-major into a slice of length
-    /// `NU · observation_dim`.
-    ///
-    /// # Errors
-    /// As [`mean_jacobian`](Self::mean_jacobian).
-    pub fn mean_jacobian_to_slice(
-        &self,
-        observation: &[f64],
-        out: &mut [f64],
-    ) -> Result<GaussianAction<NU>, PolicyError> {
-        self.check_observation(observation)?;
-        let d = self.observation_dim;
-        if out.len() != NU * d {
-            return Err(PolicyError::DimensionMismatch {
-                what: "jacobian output (rows * cols)",
-                expected: NU * d,
-                found: out.len(),
-            });
-        }
-        let fwd = self.forward_len();
-        let max_w = self.sizes.iter().copied().max().unwrap_or(1);
-        let max_wt = self
-            .sizes
-            .windows(2)
-            .map(|w| w[0] * w[1])
-            .max()
-            .unwrap_or(1);
-        let n_layers = self.sizes.len() - 1;
-        let act = self.config.activation;
-        let mean = with_scratch(fwd + max_wt + 2 * NU * max_w, |buf| {
-            let (acts, rest) = buf.split_at_mut(fwd);
-            let mean = self.forward_into(observation, acts)?;
-            let (wt, rest) = rest.split_at_mut(max_wt);
-            let (ga, gb) = rest.split_at_mut(NU * max_w);
-            // Reverse mode for all NU outputs at once: g_k = ∂ŷ_k/∂z_l for
-            // the pre-activation z_l of layer l, starting from e_k at the
-            // output. h_k = W_lᵀ g_k is formed as a sum of columns of W_lᵀ
-            // (a transposed copy, so the loops are contiguous and skip the
-            // zeros of g_k that ReLU produces).
-            let mut g: &mut [f64] = ga;
-            let mut h: &mut [f64] = gb;
-            for k in 0..NU {
-                let gk = &mut g[k * max_w..k * max_w + NU];
-                gk.iter_mut().for_each(|v| *v = 0.0);
-                gk[k] = 1.0;
-            }
-            let mut a_end = fwd - NU;
-            for l in (0..n_layers).rev() {
-                let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
-                let off = self.offsets[l];
-                let w = &self.params[off..off + fan_in * fan_out];
-                let wt = &mut wt[..fan_in * fan_out];
-                for (j, col) in w.chunks_exact(fan_out).enumerate() {
-                    for (i, &v) in col.iter().enumerate() {
-                        wt[i * fan_in + j] = v;
-                    }
-                }
-                let a_start = a_end - fan_in;
-                let a = &acts[a_start..a_end];
-                for k in 0..NU {
-                    let gk = &g[k * max_w..k * max_w + fan_out];
-                    let hk = &mut h[k * max_w..k * max_w + fan_in];
-                    hk.iter_mut().for_each(|v| *v = 0.0);
-                    for (&gi, row) in gk.iter().zip(wt.chunks_exact(fan_in)) {
-                        if gi != 0.0 {
-                            for (hv, wv) in hk.iter_mut().zip(row) {
-                                *hv += gi * wv;
-                            }
-                        }
-                    }
-                    if l > 0 {
-                        for (hv, &av) in hk.iter_mut().zip(a) {
-                            *hv *= act.derivative(av, av);
-                        }
-                    }
-                }
-                a_end = a_start;
-                std::mem::swap(&mut g, &mut h);
-            }
-            for k in 0..NU {
-                let sk = self.norm.output_std[k];
-                let gk = &g[k * max_w..k * max_w + d];
-                for (j, (gv, is)) in gk.iter().zip(&self.norm.input_inv_std).enumerate() {
-                    out[j * NU + k] = sk * gv * is;
-                }
-            }
-            Ok(mean)
-        })?;
-        if let Some(index) = out.iter().position(|v| !v.is_finite()) {
-            return Err(PolicyError::NonFinite {
-                what: "jacobian",
-                index,
-            });
-        }
-        self.finish_action(mean)
-    }
-
-    /// The training objective over the whole dataset (see the crate docs):
-    /// `L = (1/N) Σ_i (ŷ*_i − ŷ_i)ᵀ P̃_i (ŷ*_i − ŷ_i)` in normalised units,
-    /// which equals the raw weighted loss `(1/N) Σ (μ* − μ_θ)ᵀ P (μ* − μ_θ)`
-    /// divided by the precision scale `c`. Before the first fit the
-    /// normalisation is the identity and `c = 1`. Weight decay is not included.
-    ///
-    /// # Errors
-    /// [`PolicyError::DimensionMismatch`] or [`PolicyError::EmptyDataset`].
-    pub fn loss(&self, data: &Dataset<NU>) -> Result<f64, PolicyError> {
-        self.check_data(data)?;
-        let mut work = BatchWork::<f64>::new(&self.sizes, EVAL_CHUNK.min(data.len()));
-        work.load_weights(&self.params);
-        let mut idx = [0usize; EVAL_CHUNK];
-        let mut total = 0.0;
-        let n = data.len();
-        let mut start = 0;
-        while start < n {
-            let end = (start + EVAL_CHUNK).min(n);
-            for (slot, i) in idx.iter_mut().zip(start..end) {
-                *slot = i;
-            }
-            total += work.pass(self, data, &idx[..end - start], None);
-            start = end;
-        }
-        Ok(total / n as f64)
-    }
-
-    /// The loss over the samples `indices` (mean over them, duplicates
-    /// counted) and its gradient with respect to [`parameters`](Self::parameters),
-    /// written into `grad` (overwritten). Same batched code path as training;
-    /// weight decay is not included.
-    ///
-    /// # Errors
-    /// [`PolicyError::DimensionMismatch`] for a wrong `grad` length or
-    /// dataset dimension, [`PolicyError::EmptyDataset`] for empty `indices`
-    /// or data, [`PolicyError::InvalidConfig`] for an index out of range.
-    pub fn loss_and_gradient(
-        &self,
-        data: &Dataset<NU>,
-        indices: &[usize],
-        grad: &mut [f64],
-    ) -> Result<f64, PolicyError> {
-        self.check_data(data)?;
-        if grad.len() != self.params.len() {
-            return Err(PolicyError::DimensionMismatch {
-                what: "gradient",
-                expected: self.params.len(),
-                found: grad.len(),
-            });
-        }
-        if indices.is_empty() {
-            return Err(PolicyError::EmptyDataset);
-        }
-        if let Some(&bad) = indices.iter().find(|&&i| i >= data.len()) {
-            return Err(PolicyError::InvalidConfig {
-                field: "indices".into(),
-                value: bad.to_string(),
-                expected: "indices below the dataset length",
-            });
-        }
-        grad.iter_mut().for_each(|g| *g = 0.0);
-        let mut work = BatchWork::<f64>::new(&self.sizes, EVAL_CHUNK.min(indices.len()));
-        work.load_weights(&self.params);
-        let scale = 1.0 / indices.len() as f64;
-        let mut total = 0.0;
-        for chunk in indices.chunks(EVAL_CHUNK) {
-            total += work.pass(self, data, chunk, Some(scale));
-            work.add_gradient_to(grad);
-        }
-        Ok(total * scale)
     }
 }
 
@@ -674,14 +388,6 @@ fn first_non_finite(v: &[f64]) -> Option<usize> {
         None
     } else {
         v.iter().position(|x| !x.is_finite())
-    }
-}
-
-fn effective_std(std: f64, mean: f64) -> f64 {
-    if std.is_finite() && std > ZERO_STD_RELATIVE * mean.abs().max(1.0) {
-        std
-    } else {
-        1.0
     }
 }
 

@@ -1,6 +1,5 @@
 //! Adam training with deterministic minibatches, and the closed-form covariance.
 
-use nalgebra::{DMatrix, SMatrix};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -8,10 +7,13 @@ use serde::{Deserialize, Serialize};
 
 use faer::traits::pulp::{Arch, Simd, WithSimd};
 
-use crate::batch::{BatchWork, Real};
-use crate::config::Arithmetic;
-use crate::mlp::COVARIANCE_EIGEN_FLOOR;
-use crate::{Dataset, GaussianMlp, PolicyError, TrainConfig};
+use crate::batch::BatchWork;
+use crate::config::{Arithmetic, TrainConfig};
+use crate::covariance::covariance_from_precisions;
+use crate::dataset::Dataset;
+use crate::error::PolicyError;
+use crate::mlp::GaussianMlp;
+use crate::real::Real;
 
 /// What a call to [`GaussianMlp::fit`] did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -344,7 +346,7 @@ fn epoch_steps<const NU: usize, T: Real>(
         let end = (start + cfg.batch_size).min(n);
         let idx = &perm[start..end];
         let scale = 1.0 / idx.len() as f64;
-        let batch_loss = work.pass(model, data, idx, Some(scale));
+        let batch_loss = work.pass(model.pass_model(), data, idx, Some(scale));
         let (pg, pw, layers) = work.gradient_weights_layers();
         if !(batch_loss.is_finite() && all_finite(pg)) {
             return Err(PolicyError::Diverged { epoch });
@@ -432,45 +434,4 @@ impl<const NU: usize> GaussianMlp<NU> {
             loss_per_epoch,
         })
     }
-}
-
-/// The learner's closed-form covariance `Σ_θ = P̄⁻¹`, `P̄ = (1/N) Σ_i P_i`
-/// (raw units: the inverse of 1/(rad/s)² is (rad/s)²).
-///
-/// `P̄` is inverted through its symmetric eigendecomposition with every
-/// eigenvalue raised to at least `COVARIANCE_EIGEN_FLOOR · λ_max` (1e-9 of
-/// the largest), so a singular average (a control direction no sample
-/// supervises) yields a large finite variance instead of a failure.
-///
-/// # Errors
-/// [`PolicyError::EmptyDataset`], or [`PolicyError::DegeneratePrecision`] if
-/// `P̄` has no positive eigenvalue.
-pub fn covariance_from_precisions<const NU: usize>(
-    data: &Dataset<NU>,
-) -> Result<SMatrix<f64, NU, NU>, PolicyError> {
-    let pbar = data.mean_precision()?;
-    let dm = DMatrix::from_column_slice(NU, NU, pbar.as_slice());
-    let eig = dm.symmetric_eigen();
-    let lmax = eig
-        .eigenvalues
-        .iter()
-        .copied()
-        .fold(f64::NEG_INFINITY, f64::max);
-    if !(lmax.is_finite() && lmax > 0.0) {
-        return Err(PolicyError::DegeneratePrecision);
-    }
-    let floor = COVARIANCE_EIGEN_FLOOR * lmax;
-    let mut cov = SMatrix::<f64, NU, NU>::zeros();
-    for (k, &lam) in eig.eigenvalues.iter().enumerate() {
-        let inv = 1.0 / lam.max(floor);
-        let v = eig.eigenvectors.column(k);
-        for j in 0..NU {
-            for i in 0..NU {
-                cov[(i, j)] += inv * v[i] * v[j];
-            }
-        }
-    }
-    // Exact symmetry.
-    let cov = (cov + cov.transpose()) * 0.5;
-    Ok(cov)
 }
