@@ -1,4 +1,5 @@
 //! Criterion benches of plato-policy: single-observation inference, the
+//! batched inference of 20 observations (an evaluation step), the
 //! policy Jacobian, and one training epoch on 10,000 samples, for the
 //! laser network (40 → 40 → 40 → 4) and the camera network (110 → 40 → 40 → 4).
 //! Training epochs are measured with the default f32 passes and with all-f64
@@ -11,7 +12,10 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group};
 use nalgebra::{DMatrix, SMatrix, SVector};
-use plato::policy::{AdamFitter, Arithmetic, Dataset, GaussianMlp, MlpConfig, Policy, TrainConfig};
+use plato::policy::{
+    AdamFitter, Arithmetic, Dataset, GaussianAction, GaussianMlp, MlpConfig, Policy, PolicyError,
+    TrainConfig,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -47,6 +51,28 @@ fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
 
     c.bench_function(&format!("{name}/act"), |b| {
         b.iter(|| black_box(model.act(black_box(&obs)).expect("act")))
+    });
+    // The 20 observations of an evaluation step: one batched call and 20
+    // single calls (the same results, bit for bit).
+    let batch: Vec<f64> = (0..20)
+        .flat_map(|i| data.observation(i).expect("sample").to_vec())
+        .collect();
+    let mut actions: Vec<Result<GaussianAction<NU>, PolicyError>> =
+        (0..20).map(|_| Err(PolicyError::EmptyDataset)).collect();
+    c.bench_function(&format!("{name}/act_batch_20"), |b| {
+        b.iter(|| {
+            model
+                .act_batch(black_box(&batch), &mut actions)
+                .expect("batch");
+            black_box(&actions);
+        })
+    });
+    c.bench_function(&format!("{name}/act_20_single"), |b| {
+        b.iter(|| {
+            for o in batch.chunks_exact(obs_dim) {
+                black_box(model.act(black_box(o)).expect("act"));
+            }
+        })
     });
     let mut jac = DMatrix::<f64>::zeros(NU, obs_dim);
     c.bench_function(&format!("{name}/mean_jacobian"), |b| {

@@ -56,6 +56,38 @@ pub trait Policy<const NU: usize> {
     /// self.observation_dim()`, [`PolicyError::NonFinite`] if an entry is NaN
     /// or infinite (or the output overflows).
     fn act(&self, observation: &[f64]) -> Result<GaussianAction<NU>, PolicyError>;
+
+    /// The action distributions for a batch of observations stored one
+    /// after the other in `observations` (`actions.len()` of them, each
+    /// [`observation_dim`](Policy::observation_dim) long): `actions[i]`
+    /// becomes what [`act`](Policy::act) returns for observation `i`, bit
+    /// for bit (an error of one observation does not stop the others).
+    /// The default calls `act` once per observation; an implementation may
+    /// evaluate them together (e.g. one sweep over a network's weights per
+    /// layer) as long as every result stays that of `act`.
+    ///
+    /// # Errors
+    /// [`PolicyError::DimensionMismatch`] if `observations.len() !=
+    /// actions.len() * self.observation_dim()` (then `actions` is left
+    /// unchanged).
+    fn act_batch(
+        &self,
+        observations: &[f64],
+        actions: &mut [Result<GaussianAction<NU>, PolicyError>],
+    ) -> Result<(), PolicyError> {
+        let d = self.observation_dim();
+        if observations.len() != actions.len() * d {
+            return Err(PolicyError::DimensionMismatch {
+                what: "observations (batch: actions.len() * observation_dim)",
+                expected: actions.len() * d,
+                found: observations.len(),
+            });
+        }
+        for (i, a) in actions.iter_mut().enumerate() {
+            *a = self.act(&observations[i * d..(i + 1) * d]);
+        }
+        Ok(())
+    }
 }
 
 impl<const NU: usize, P: Policy<NU> + ?Sized> Policy<NU> for &P {
@@ -66,6 +98,14 @@ impl<const NU: usize, P: Policy<NU> + ?Sized> Policy<NU> for &P {
     fn act(&self, observation: &[f64]) -> Result<GaussianAction<NU>, PolicyError> {
         (**self).act(observation)
     }
+
+    fn act_batch(
+        &self,
+        observations: &[f64],
+        actions: &mut [Result<GaussianAction<NU>, PolicyError>],
+    ) -> Result<(), PolicyError> {
+        (**self).act_batch(observations, actions)
+    }
 }
 
 impl<const NU: usize, P: Policy<NU> + ?Sized> Policy<NU> for Box<P> {
@@ -75,5 +115,13 @@ impl<const NU: usize, P: Policy<NU> + ?Sized> Policy<NU> for Box<P> {
 
     fn act(&self, observation: &[f64]) -> Result<GaussianAction<NU>, PolicyError> {
         (**self).act(observation)
+    }
+
+    fn act_batch(
+        &self,
+        observations: &[f64],
+        actions: &mut [Result<GaussianAction<NU>, PolicyError>],
+    ) -> Result<(), PolicyError> {
+        (**self).act_batch(observations, actions)
     }
 }

@@ -148,6 +148,7 @@
 
 mod action;
 mod batch;
+mod batch_act;
 mod config;
 mod covariance;
 mod dataset;

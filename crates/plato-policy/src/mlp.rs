@@ -68,7 +68,7 @@ pub(crate) fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R 
 
 /// `z ← b + W x` for one sample, `W` column-major `out × in`; skips zero inputs.
 #[inline]
-fn affine(w: &[f64], b: &[f64], x: &[f64], z: &mut [f64]) {
+pub(crate) fn affine(w: &[f64], b: &[f64], x: &[f64], z: &mut [f64]) {
     let out = b.len();
     z.copy_from_slice(b);
     // Four columns per sweep over z (fewer loads and stores of z).
@@ -382,7 +382,7 @@ impl<const NU: usize> GaussianMlp<NU> {
 /// Index of the first NaN or infinite entry. The common all-finite case is
 /// one branch-free pass (`v * 0` is NaN exactly for non-finite `v`).
 #[inline]
-fn first_non_finite(v: &[f64]) -> Option<usize> {
+pub(crate) fn first_non_finite(v: &[f64]) -> Option<usize> {
     let probe = v.iter().fold(0.0, |acc, x| acc + x * 0.0);
     if probe == 0.0 {
         None
@@ -402,5 +402,13 @@ impl<const NU: usize> Policy<NU> for GaussianMlp<NU> {
             self.forward_into(observation, buf)
         })?;
         self.finish_action(mean)
+    }
+
+    fn act_batch(
+        &self,
+        observations: &[f64],
+        actions: &mut [Result<GaussianAction<NU>, PolicyError>],
+    ) -> Result<(), PolicyError> {
+        self.act_batch_impl(observations, actions)
     }
 }

@@ -16,6 +16,7 @@ macro_rules! assert_matches {
 
 mod strategies;
 
+mod batch_act;
 mod dataset;
 mod errors;
 mod finiteness;
