@@ -1,13 +1,10 @@
 //! The training objective and its gradient over a dataset, through the
 //! batched `f64` passes.
 
-use pulp::{Arch, Simd, WithSimd};
-
 use crate::batch::BatchWork;
 use crate::dataset::Dataset;
 use crate::error::PolicyError;
 use crate::mlp::GaussianMlp;
-use crate::real::dispatched_lanes;
 
 /// Number of samples processed together by [`GaussianMlp::loss`] and
 /// [`GaussianMlp::loss_and_gradient`].
@@ -24,13 +21,20 @@ impl<const NU: usize> GaussianMlp<NU> {
     /// [`PolicyError::DimensionMismatch`] or [`PolicyError::EmptyDataset`].
     pub fn loss(&self, data: &Dataset<NU>) -> Result<f64, PolicyError> {
         self.check_data(data)?;
-        let total = Arch::new().dispatch(Summed {
-            model: self,
-            data,
-            indices: None,
-            grad: None,
-        });
+        let mut work = BatchWork::<f64>::new(&self.sizes, EVAL_CHUNK.min(data.len()));
+        work.load_weights(&self.params);
+        let mut idx = [0usize; EVAL_CHUNK];
+        let mut total = 0.0;
         let n = data.len();
+        let mut start = 0;
+        while start < n {
+            let end = (start + EVAL_CHUNK).min(n);
+            for (slot, i) in idx.iter_mut().zip(start..end) {
+                *slot = i;
+            }
+            total += work.pass(self.pass_model(), data, &idx[..end - start], None);
+            start = end;
+        }
         Ok(total / n as f64)
     }
 
@@ -68,62 +72,14 @@ impl<const NU: usize> GaussianMlp<NU> {
             });
         }
         grad.iter_mut().for_each(|g| *g = 0.0);
-        let total = Arch::new().dispatch(Summed {
-            model: self,
-            data,
-            indices: Some(indices),
-            grad: Some(grad),
-        });
+        let mut work = BatchWork::<f64>::new(&self.sizes, EVAL_CHUNK.min(indices.len()));
+        work.load_weights(&self.params);
         let scale = 1.0 / indices.len() as f64;
-        Ok(total * scale)
-    }
-}
-
-/// The summed loss over `indices` (all samples if `None`), in chunks of
-/// [`EVAL_CHUNK`], with the mean gradient over them added into `grad` if
-/// given; run through pulp's runtime dispatch.
-struct Summed<'a, const NU: usize> {
-    model: &'a GaussianMlp<NU>,
-    data: &'a Dataset<NU>,
-    indices: Option<&'a [usize]>,
-    grad: Option<&'a mut [f64]>,
-}
-
-impl<const NU: usize> WithSimd for Summed<'_, NU> {
-    type Output = f64;
-
-    #[inline(always)]
-    fn with_simd<S: Simd>(self, simd: S) -> f64 {
-        let n = self.indices.map_or(self.data.len(), <[usize]>::len);
-        let mut work = BatchWork::<f64>::new(
-            &self.model.sizes,
-            EVAL_CHUNK.min(n),
-            dispatched_lanes::<f64>(),
-        );
-        work.load_weights(&self.model.params);
-        let model = self.model.pass_model();
-        let scale = self.grad.as_ref().map(|_| 1.0 / n as f64);
-        let mut grad = self.grad;
-        let mut idx = [0usize; EVAL_CHUNK];
         let mut total = 0.0;
-        let mut start = 0;
-        while start < n {
-            let end = (start + EVAL_CHUNK).min(n);
-            let chunk = match self.indices {
-                Some(all) => &all[start..end],
-                None => {
-                    for (slot, i) in idx.iter_mut().zip(start..end) {
-                        *slot = i;
-                    }
-                    &idx[..end - start]
-                }
-            };
-            total += work.pass(simd, model, self.data, chunk, scale);
-            if let Some(g) = grad.as_deref_mut() {
-                work.add_gradient_to(g);
-            }
-            start = end;
+        for chunk in indices.chunks(EVAL_CHUNK) {
+            total += work.pass(self.pass_model(), data, chunk, Some(scale));
+            work.add_gradient_to(grad);
         }
-        total
+        Ok(total * scale)
     }
 }

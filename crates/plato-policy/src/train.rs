@@ -5,7 +5,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use pulp::{Arch, Simd, WithSimd};
+use faer::traits::pulp::{Arch, Simd, WithSimd};
 
 use crate::batch::BatchWork;
 use crate::config::{Arithmetic, TrainConfig};
@@ -13,7 +13,7 @@ use crate::covariance::covariance_from_precisions;
 use crate::dataset::Dataset;
 use crate::error::PolicyError;
 use crate::mlp::GaussianMlp;
-use crate::real::{Lanes, Real, dispatched_lanes};
+use crate::real::Real;
 
 /// What a call to [`GaussianMlp::fit`] did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -134,12 +134,8 @@ impl<const NU: usize> AdamFitter<NU> {
         if self.work.cap() < bsz {
             // Larger batch buffers; the Adam moments are kept.
             match &mut self.work {
-                Work::F64(w, _) => {
-                    *w = BatchWork::new(&model.sizes, bsz, dispatched_lanes::<f64>())
-                }
-                Work::F32(w, _) => {
-                    *w = BatchWork::new(&model.sizes, bsz, dispatched_lanes::<f32>())
-                }
+                Work::F64(w, _) => *w = BatchWork::new(&model.sizes, bsz),
+                Work::F32(w, _) => *w = BatchWork::new(&model.sizes, bsz),
             }
         }
         self.perm.shuffle(&mut self.rng);
@@ -200,12 +196,12 @@ impl Work {
     fn new(arithmetic: Arithmetic, sizes: &[usize], cap: usize) -> Self {
         match arithmetic {
             Arithmetic::F64 => {
-                let w = BatchWork::new(sizes, cap, dispatched_lanes::<f64>());
+                let w = BatchWork::new(sizes, cap);
                 let n = w.parameter_len();
                 Work::F64(w, Moments::new(n))
             }
             Arithmetic::F32 => {
-                let w = BatchWork::new(sizes, cap, dispatched_lanes::<f32>());
+                let w = BatchWork::new(sizes, cap);
                 let n = w.parameter_len();
                 Work::F32(w, Moments::new(n))
             }
@@ -271,7 +267,7 @@ fn adam_update<T: Real>(
 /// loss. The weights live in `work` (in `T`) during the epoch and are
 /// written back to the model at its end, or when an error stops it.
 #[allow(clippy::too_many_arguments)]
-fn run_epoch<const NU: usize, T: Lanes>(
+fn run_epoch<const NU: usize, T: Real>(
     model: &mut GaussianMlp<NU>,
     data: &Dataset<NU>,
     perm: &[usize],
@@ -296,11 +292,12 @@ fn run_epoch<const NU: usize, T: Lanes>(
     result
 }
 
-/// The arguments of [`epoch_steps`], run through pulp's runtime CPU
-/// dispatch: the whole epoch (the kernels of the passes, the loss, the
-/// Adam update) is compiled for AVX2 + FMA where the CPU has it instead of
-/// the SSE2 baseline of an `x86_64` build. Outside the kernels only the
-/// vector width changes (no fused multiply-adds, no reassociation).
+/// The arguments of [`epoch_steps`], run through pulp's runtime CPU dispatch
+/// (`faer::traits::pulp`, the SIMD layer faer itself uses): the epoch's own
+/// loops (Adam update, bias and activation passes, loss) are then compiled
+/// for AVX2 + FMA where the CPU has it instead of the SSE2 baseline of an
+/// `x86_64` build. Only the vector width changes (no fused multiply-adds,
+/// no reassociation), so the results are the same bit for bit.
 struct EpochSteps<'a, const NU: usize, T> {
     model: &'a GaussianMlp<NU>,
     data: &'a Dataset<NU>,
@@ -312,13 +309,12 @@ struct EpochSteps<'a, const NU: usize, T> {
     epoch: usize,
 }
 
-impl<const NU: usize, T: Lanes> WithSimd for EpochSteps<'_, NU, T> {
+impl<const NU: usize, T: Real> WithSimd for EpochSteps<'_, NU, T> {
     type Output = Result<f64, PolicyError>;
 
     #[inline(always)]
-    fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
+    fn with_simd<S: Simd>(self, _simd: S) -> Self::Output {
         epoch_steps(
-            simd,
             self.model,
             self.data,
             self.perm,
@@ -333,8 +329,7 @@ impl<const NU: usize, T: Lanes> WithSimd for EpochSteps<'_, NU, T> {
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn epoch_steps<S: Simd, const NU: usize, T: Lanes>(
-    simd: S,
+fn epoch_steps<const NU: usize, T: Real>(
     model: &GaussianMlp<NU>,
     data: &Dataset<NU>,
     perm: &[usize],
@@ -351,7 +346,7 @@ fn epoch_steps<S: Simd, const NU: usize, T: Lanes>(
         let end = (start + cfg.batch_size).min(n);
         let idx = &perm[start..end];
         let scale = 1.0 / idx.len() as f64;
-        let batch_loss = work.pass(simd, model.pass_model(), data, idx, Some(scale));
+        let batch_loss = work.pass(model.pass_model(), data, idx, Some(scale));
         let (pg, pw, layers) = work.gradient_weights_layers();
         if !(batch_loss.is_finite() && all_finite(pg)) {
             return Err(PolicyError::Diverged { epoch });
