@@ -76,6 +76,17 @@ fn objective<const N: usize>(
     x.dot(&(h * x * 0.5 + g))
 }
 
+/// The cached Cholesky factor of `H` on a free set.
+type Factored<const N: usize> = Option<([bool; N], Cholesky<f64, Const<N>>)>;
+
+/// The data of one box QP, borrowed.
+struct Qp<'a, const N: usize> {
+    h: &'a SMatrix<f64, N, N>,
+    g: &'a SVector<f64, N>,
+    lower: &'a SVector<f64, N>,
+    upper: &'a SVector<f64, N>,
+}
+
 /// Minimises `½ xᵀ H x + gᵀ x` subject to `lower <= x <= upper` by projected
 /// Newton steps on the free subspace with an Armijo projected line search,
 /// warm-started at `x0` (clamped into the box).
@@ -92,14 +103,11 @@ pub fn box_qp<const N: usize>(
     x0: &SVector<f64, N>,
     config: &BoxQpConfig,
 ) -> Option<BoxQpSolution<N>> {
-    const ARMIJO: f64 = 0.1;
-    const BACKTRACK: f64 = 0.5;
-    const MIN_STEP: f64 = 1e-12;
     let all_free = [true; N];
-    let mut factored: Option<([bool; N], Cholesky<f64, Const<N>>)> = None;
+    let mut factored: Factored<N> = None;
     if let Some(chol) = Cholesky::new(*h) {
         let x = -chol.solve(g);
-        if (0..N).all(|i| x[i] >= lower[i] && x[i] <= upper[i]) {
+        if inside(&x, lower, upper) {
             return Some(BoxQpSolution {
                 x,
                 free: all_free,
@@ -114,59 +122,9 @@ pub fn box_qp<const N: usize>(
     } else {
         SVector::zeros()
     };
-    let mut x = clamp(&start, lower, upper);
-    let mut value = objective(h, g, &x);
-    let mut iterations = 0;
-    for _ in 0..config.max_iterations {
-        let grad = g + h * x;
-        let free = free_set(&x, &grad, lower, upper);
-        if free.iter().all(|f| !f) {
-            break;
-        }
-        let chol = match &factored {
-            Some((set, chol)) if *set == free => *chol,
-            _ => {
-                let chol = Cholesky::new(masked_hessian(h, &free))?;
-                factored = Some((free, chol));
-                chol
-            }
-        };
-        let grad_free = masked_vector(&grad, &free);
-        if grad_free.norm() <= config.gradient_tolerance {
-            break;
-        }
-        iterations += 1;
-        let dir = -chol.solve(&grad_free);
-        let full = x + dir;
-        if (0..N).all(|i| full[i] >= lower[i] && full[i] <= upper[i]) {
-            // The full Newton step is the exact minimiser on the free
-            // subspace: accept it without a (roundoff-limited) decrease test.
-            let v = objective(h, g, &full);
-            x = full;
-            value = v;
-            continue;
-        }
-        let mut step = 1.0;
-        let mut accepted = None;
-        while step >= MIN_STEP {
-            let candidate = clamp(&(x + dir * step), lower, upper);
-            let v = objective(h, g, &candidate);
-            if v - value <= ARMIJO * grad.dot(&(candidate - x)) {
-                accepted = Some((candidate, v));
-                break;
-            }
-            step *= BACKTRACK;
-        }
-        let Some((candidate, v)) = accepted else {
-            break;
-        };
-        let improvement = value - v;
-        x = candidate;
-        value = v;
-        if improvement <= 1e-14 * value.abs().max(1e-300) {
-            break;
-        }
-    }
+    let x = clamp(&start, lower, upper);
+    let qp = Qp { h, g, lower, upper };
+    let (x, iterations) = projected_newton(&qp, x, config, &mut factored)?;
     let grad = g + h * x;
     let free = free_set(&x, &grad, lower, upper);
     let factor = match factored {
@@ -179,6 +137,95 @@ pub fn box_qp<const N: usize>(
         factor,
         iterations,
     })
+}
+
+/// Whether `x` lies in the box.
+#[inline]
+fn inside<const N: usize>(
+    x: &SVector<f64, N>,
+    lower: &SVector<f64, N>,
+    upper: &SVector<f64, N>,
+) -> bool {
+    (0..N).all(|i| x[i] >= lower[i] && x[i] <= upper[i])
+}
+
+/// The projected-Newton iterations from the feasible `x`: returns the last
+/// iterate and the number of Newton steps; `None` if `H` on a free set is
+/// not positive definite. `factored` caches the last factorisation.
+fn projected_newton<const N: usize>(
+    qp: &Qp<'_, N>,
+    mut x: SVector<f64, N>,
+    config: &BoxQpConfig,
+    factored: &mut Factored<N>,
+) -> Option<(SVector<f64, N>, usize)> {
+    let &Qp { h, g, lower, upper } = qp;
+    let mut value = objective(h, g, &x);
+    let mut iterations = 0;
+    for _ in 0..config.max_iterations {
+        let grad = g + h * x;
+        let free = free_set(&x, &grad, lower, upper);
+        if free.iter().all(|f| !f) {
+            break;
+        }
+        let chol = match &*factored {
+            Some((set, chol)) if *set == free => *chol,
+            _ => {
+                let chol = Cholesky::new(masked_hessian(h, &free))?;
+                *factored = Some((free, chol));
+                chol
+            }
+        };
+        let grad_free = masked_vector(&grad, &free);
+        if grad_free.norm() <= config.gradient_tolerance {
+            break;
+        }
+        iterations += 1;
+        let dir = -chol.solve(&grad_free);
+        let full = x + dir;
+        if inside(&full, lower, upper) {
+            // The full Newton step is the exact minimiser on the free
+            // subspace: accept it without a (roundoff-limited) decrease test.
+            let v = objective(h, g, &full);
+            x = full;
+            value = v;
+            continue;
+        }
+        let Some((candidate, v)) = projected_search(qp, &x, value, &grad, &dir) else {
+            break;
+        };
+        let improvement = value - v;
+        x = candidate;
+        value = v;
+        if improvement <= 1e-14 * value.abs().max(1e-300) {
+            break;
+        }
+    }
+    Some((x, iterations))
+}
+
+/// Armijo backtracking along the projected path `clamp(x + s dir)`, from
+/// `s = 1` halving down to `1e-12`; the accepted point and its objective.
+fn projected_search<const N: usize>(
+    qp: &Qp<'_, N>,
+    x: &SVector<f64, N>,
+    value: f64,
+    grad: &SVector<f64, N>,
+    dir: &SVector<f64, N>,
+) -> Option<(SVector<f64, N>, f64)> {
+    const ARMIJO: f64 = 0.1;
+    const BACKTRACK: f64 = 0.5;
+    const MIN_STEP: f64 = 1e-12;
+    let &Qp { h, g, lower, upper } = qp;
+    let mut step = 1.0;
+    while step >= MIN_STEP {
+        let candidate = clamp(&(x + dir * step), lower, upper);
+        let v = objective(h, g, &candidate);
+        if v - value <= ARMIJO * grad.dot(&(candidate - x)) {
+            return Some((candidate, v));
+        }
+        step *= BACKTRACK;
+    }
+    None
 }
 
 #[inline]

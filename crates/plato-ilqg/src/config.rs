@@ -184,7 +184,26 @@ impl IlqgConfig {
             c.gradient_tolerance >= 0.0,
             ">= 0 and finite",
         )?;
-        let r = &c.regularisation;
+        c.regularisation.check()?;
+        c.line_search.check()?;
+        c.box_qp.check()?;
+        check_range(
+            "temperature",
+            c.temperature,
+            c.temperature >= 0.0,
+            ">= 0 and finite",
+        )?;
+        if let Some(t) = c.time_budget {
+            check_range("time_budget", t, t > 0.0, "> 0 seconds and finite")?;
+        }
+        Ok(())
+    }
+}
+
+impl RegularisationConfig {
+    /// The checks of [`IlqgConfig::validate`] on the `regularisation` fields.
+    fn check(&self) -> Result<(), IlqgError> {
+        let r = self;
         check_range(
             "regularisation.initial",
             r.initial,
@@ -204,7 +223,14 @@ impl IlqgConfig {
             r.factor > 1.0,
             "> 1 and finite",
         )?;
-        let l = &c.line_search;
+        Ok(())
+    }
+}
+
+impl LineSearchConfig {
+    /// The checks of [`IlqgConfig::validate`] on the `line_search` fields.
+    fn check(&self) -> Result<(), IlqgError> {
+        let l = self;
         check_range(
             "line_search.initial_step",
             l.initial_step,
@@ -229,7 +255,14 @@ impl IlqgConfig {
             l.armijo > 0.0 && l.armijo < 1.0,
             "in (0, 1)",
         )?;
-        if c.box_qp.max_iterations == 0 {
+        Ok(())
+    }
+}
+
+impl BoxQpConfig {
+    /// The checks of [`IlqgConfig::validate`] on the `box_qp` fields.
+    fn check(&self) -> Result<(), IlqgError> {
+        if self.max_iterations == 0 {
             return Err(IlqgError::InvalidParameter {
                 field: "box_qp.max_iterations",
                 value: 0.0,
@@ -238,19 +271,10 @@ impl IlqgConfig {
         }
         check_range(
             "box_qp.gradient_tolerance",
-            c.box_qp.gradient_tolerance,
-            c.box_qp.gradient_tolerance >= 0.0,
+            self.gradient_tolerance,
+            self.gradient_tolerance >= 0.0,
             ">= 0 and finite",
         )?;
-        check_range(
-            "temperature",
-            c.temperature,
-            c.temperature >= 0.0,
-            ">= 0 and finite",
-        )?;
-        if let Some(t) = c.time_budget {
-            check_range("time_budget", t, t > 0.0, "> 0 seconds and finite")?;
-        }
         Ok(())
     }
 }

@@ -5,7 +5,7 @@ use plato_dynamics::Dynamics;
 
 use crate::error::IlqgError;
 use crate::prior::LinearGaussianPrior;
-use crate::solver::Solution;
+use crate::solution::Solution;
 
 /// `u_t ~ N(ū_t + K_t (x ⊖ x̄_t), Σ_t)` for `t = 0 .. T−1`: the
 /// controller of a [`Solution`], detached from the solver.
@@ -169,5 +169,14 @@ impl<const NX: usize, const NDX: usize, const NU: usize> LinearGaussianControlle
             self.states.clone(),
             self.covariances.clone(),
         )
+    }
+}
+
+// Here rather than in `solution.rs`, so that the solution does not depend on
+// its controller (the controller is built from a solution).
+impl<const NX: usize, const NDX: usize, const NU: usize> Solution<NX, NDX, NU> {
+    /// A copy of the plan as a [`LinearGaussianController`].
+    pub fn controller(&self) -> LinearGaussianController<NX, NDX, NU> {
+        LinearGaussianController::from_solution(self)
     }
 }

@@ -184,15 +184,17 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod boxqp;
-pub mod config;
-pub mod controller;
-pub mod cost;
-pub mod error;
-pub mod mpc;
-pub mod prior;
-pub mod problem;
-pub mod solver;
+mod boxqp;
+mod config;
+mod controller;
+mod cost;
+mod error;
+mod mpc;
+mod prior;
+mod problem;
+mod solution;
+mod solver;
+mod stats;
 
 pub use boxqp::{BoxQpSolution, box_qp};
 pub use config::{
@@ -207,4 +209,7 @@ pub use prior::{
     prior_penalty, prior_penalty_expansion,
 };
 pub use problem::Problem;
-pub use solver::{Ilqg, IterationReport, Session, Solution, SolveStats, Termination};
+pub use solution::Solution;
+pub use solver::Ilqg;
+pub use solver::session::Session;
+pub use stats::{IterationReport, SolveStats, Termination};

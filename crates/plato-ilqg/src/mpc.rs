@@ -10,7 +10,10 @@ use crate::cost::Cost;
 use crate::error::{IlqgError, check_range};
 use crate::prior::KlPrior;
 use crate::problem::Problem;
-use crate::solver::{Ilqg, Session, Solution, SolveStats};
+use crate::solution::Solution;
+use crate::solver::Ilqg;
+use crate::solver::session::Session;
+use crate::stats::SolveStats;
 
 /// How the last control knot is filled when the plan is shifted by one step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -1,226 +1,29 @@
-//! The max-entropy iLQG solver.
-
-use std::time::Instant;
+//! The max-entropy iLQG solver: its buffers, construction and the
+//! one-call [`Ilqg::solve`](crate::Ilqg::solve). The child modules add the stepwise session,
+//! one iteration in phases, the backward and forward passes and the final
+//! covariances.
 
 use nalgebra::{SMatrix, SVector};
 use plato_dynamics::Dynamics;
-use serde::{Deserialize, Serialize};
 
 use crate::config::IlqgConfig;
-use crate::controller::LinearGaussianController;
 use crate::cost::{Cost, StageExpansion, TerminalExpansion};
 use crate::error::IlqgError;
-use crate::prior::{KlPrior, gaussian_kl, spd_inverse};
+use crate::prior::KlPrior;
 use crate::problem::Problem;
+use crate::solution::Solution;
+use crate::stats::{IterationReport, Termination};
 
 mod backward;
+mod finish;
 mod forward;
-mod session;
-
-use backward::Backward;
-pub use session::Session;
-
-/// Why a solve stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Termination {
-    /// Not finished yet (stepwise use through [`Session::iterate`]).
-    Running,
-    /// An accepted step improved the objective by less than the cost
-    /// tolerance.
-    CostTolerance,
-    /// The feed-forward step fell below the gradient tolerance.
-    GradientTolerance,
-    /// The backward pass predicted less improvement than the cost tolerance.
-    NoExpectedImprovement,
-    /// `max_iterations` reached.
-    MaxIterations,
-    /// The wall-time budget ran out.
-    TimeBudget,
-    /// The regularisation exceeded its maximum (factorisation or line search
-    /// kept failing); the best plan found is kept.
-    RegularisationLimit,
-    /// Non-finite derivatives along the plan (the solve returned an error;
-    /// the plan itself is the last finite one).
-    NumericalFailure,
-}
-
-impl Termination {
-    /// Whether this is one of the three convergence criteria.
-    pub fn is_converged(self) -> bool {
-        matches!(
-            self,
-            Termination::CostTolerance
-                | Termination::GradientTolerance
-                | Termination::NoExpectedImprovement
-        )
-    }
-}
-
-/// Statistics of a solve (copied into every [`MpcStep`](crate::MpcStep)).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SolveStats {
-    /// Iterations run (each: one backward pass and one line search).
-    pub iterations: usize,
-    /// Objective of the final plan: task cost plus the prior penalties
-    /// `λ/2 Σ_t (u_t − μ_p)ᵀ Σ_p⁻¹ (u_t − μ_p)`.
-    pub cost: f64,
-    /// Task cost `Σ l_t + l_f` of the final plan (without prior penalties).
-    pub task_cost: f64,
-    /// Objective of the initial rollout.
-    pub initial_cost: f64,
-    /// Decrease predicted by the last backward pass for the last step tried.
-    pub expected_improvement: f64,
-    /// Actual decrease of the objective in the last iteration (0 if its line
-    /// search failed).
-    pub actual_improvement: f64,
-    /// Last accepted line-search step (0 if the last line search failed).
-    pub step: f64,
-    /// Regularisation `μ` at the end.
-    pub regularisation: f64,
-    /// Backward passes abandoned because `Quu` (or its free block) was not
-    /// positive definite.
-    pub cholesky_failures: usize,
-    /// Line searches in which no step was accepted.
-    pub line_search_failures: usize,
-    /// Line-search trials rejected because they produced non-finite values.
-    pub non_finite_trials: usize,
-    /// Simulations of the horizon (initial rollout and line-search trials).
-    pub rollouts: usize,
-    /// Calls of `Dynamics::step_with_jacobians` (the dominant cost).
-    pub jacobian_evaluations: usize,
-    /// Projected-Newton iterations of the box QPs in the last backward pass.
-    pub box_qp_iterations: usize,
-    /// Control dimensions without feedback (clamped by the box QPs, or on a
-    /// bound) in the last backward pass, summed over knots.
-    pub clamped: usize,
-    /// Normalised feed-forward size `mean_t max_i |k_t,i| / (|u_t,i| + 1)` of
-    /// the last backward pass.
-    pub gradient: f64,
-    /// `Σ_t KL(π_t ‖ p_t)` over the knots with a prior, in nats.
-    pub kl: f64,
-    /// Whether a convergence criterion was met.
-    pub converged: bool,
-    /// Why the solve stopped.
-    pub termination: Termination,
-}
-
-impl SolveStats {
-    fn new() -> Self {
-        Self {
-            iterations: 0,
-            cost: f64::INFINITY,
-            task_cost: f64::INFINITY,
-            initial_cost: f64::INFINITY,
-            expected_improvement: 0.0,
-            actual_improvement: 0.0,
-            step: 0.0,
-            regularisation: 0.0,
-            cholesky_failures: 0,
-            line_search_failures: 0,
-            non_finite_trials: 0,
-            rollouts: 0,
-            jacobian_evaluations: 0,
-            box_qp_iterations: 0,
-            clamped: 0,
-            gradient: f64::INFINITY,
-            kl: 0.0,
-            converged: false,
-            termination: Termination::Running,
-        }
-    }
-}
-
-/// What one [`Session::iterate`] call did.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IterationReport {
-    /// Objective after the iteration.
-    pub cost: f64,
-    /// Predicted decrease for the step tried last.
-    pub expected_improvement: f64,
-    /// Actual decrease (0 if no step was accepted).
-    pub actual_improvement: f64,
-    /// Accepted step (0 if none).
-    pub step: f64,
-    /// Regularisation after the iteration.
-    pub regularisation: f64,
-    /// `Some` once the solve has stopped.
-    pub termination: Option<Termination>,
-}
-
-/// A locally optimal plan and its linear-Gaussian controller
-/// `u_t ~ N(controls[t] + gains[t] (x ⊖ states[t]), covariances[t])`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Solution<const NX: usize, const NDX: usize, const NU: usize> {
-    /// Nominal states `x̄_0 .. x̄_T` (`T + 1`).
-    pub states: Vec<SVector<f64, NX>>,
-    /// Nominal controls `ū_0 .. ū_{T−1}` (`T`), inside the control box.
-    pub controls: Vec<SVector<f64, NU>>,
-    /// Feedback gains `K_t` (`NU × NDX`) of the last backward pass; rows of
-    /// clamped controls are zero.
-    pub gains: Vec<SMatrix<f64, NU, NDX>>,
-    /// Feed-forward steps `k_t` of the last backward pass (the search
-    /// direction that produced the final plan).
-    pub feedforward: Vec<SVector<f64, NU>>,
-    /// Controller covariances `Σ_t = (α + λ_t) Q̃uu,t⁻¹` (squared control
-    /// units).
-    pub covariances: Vec<SMatrix<f64, NU, NU>>,
-    /// Control dimensions without feedback at each knot (zero rows of
-    /// `gains`): clamped by the box QP, or free but sitting on a bound.
-    pub clamped: Vec<[bool; NU]>,
-    /// Statistics.
-    pub stats: SolveStats,
-}
-
-impl<const NX: usize, const NDX: usize, const NU: usize> Solution<NX, NDX, NU> {
-    pub(crate) fn new(horizon: usize) -> Self {
-        Self {
-            states: vec![SVector::zeros(); horizon + 1],
-            controls: vec![SVector::zeros(); horizon],
-            gains: vec![SMatrix::zeros(); horizon],
-            feedforward: vec![SVector::zeros(); horizon],
-            covariances: vec![SMatrix::zeros(); horizon],
-            clamped: vec![[false; NU]; horizon],
-            stats: SolveStats::new(),
-        }
-    }
-
-    /// Number of control knots `T`.
-    pub fn horizon(&self) -> usize {
-        self.controls.len()
-    }
-
-    /// Copies `other` (same horizon) into `self` without allocating.
-    pub(crate) fn copy_from(&mut self, other: &Self) {
-        self.states.copy_from_slice(&other.states);
-        self.controls.copy_from_slice(&other.controls);
-        self.gains.copy_from_slice(&other.gains);
-        self.feedforward.copy_from_slice(&other.feedforward);
-        self.covariances.copy_from_slice(&other.covariances);
-        self.clamped.copy_from_slice(&other.clamped);
-        self.stats = other.stats;
-    }
-
-    /// Controller mean `ū_t + K_t (x ⊖ x̄_t)` at knot `t` (not clamped).
-    /// `t` is clamped to `T − 1`.
-    pub fn mean<D>(&self, dynamics: &D, t: usize, x: &SVector<f64, NX>) -> SVector<f64, NU>
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-    {
-        let t = t.min(self.controls.len().saturating_sub(1));
-        self.controls[t] + self.gains[t] * dynamics.difference(&self.states[t], x)
-    }
-
-    /// A copy of the plan as a [`LinearGaussianController`].
-    pub fn controller(&self) -> LinearGaussianController<NX, NDX, NU> {
-        LinearGaussianController::from_solution(self)
-    }
-}
+mod iteration;
+pub(crate) mod session;
 
 /// Max-entropy iLQG (iterative LQR with Gauss–Newton expansions) with box
 /// control limits and a KL prior; see the crate docs for the objective.
 ///
-/// All buffers are allocated in [`Ilqg::new`] for a fixed horizon; solves do
+/// All buffers are allocated in [`Ilqg::new`](crate::Ilqg::new) for a fixed horizon; solves do
 /// not allocate.
 #[derive(Debug, Clone)]
 pub struct Ilqg<const NX: usize, const NDX: usize, const NU: usize> {
@@ -335,7 +138,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
 
     /// The current plan (the last solution, or the plan being improved in
     /// stepwise use). Covariances and `stats.kl` are updated by
-    /// [`Session::finish`] (which [`Session::run`] and
+    /// [`Session::finish`](crate::Session::finish) (which [`Session::run`](crate::Session::run) and
     /// [`solve`](Self::solve) call).
     pub fn solution(&self) -> &Solution<NX, NDX, NU> {
         &self.sol
@@ -345,7 +148,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     /// `T`, clamped into the box) or, if `None`, from the dynamics' nominal
     /// control at every knot.
     ///
-    /// The same as [`start`](Self::start) followed by [`Session::run`]; use
+    /// The same as [`start`](Self::start) followed by [`Session::run`](crate::Session::run); use
     /// those to watch or stop the iterations. A problem without a KL prior
     /// is [`Problem::without_prior`].
     ///
@@ -353,7 +156,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     /// arguments, a non-finite initial rollout, a backward pass that fails in
     /// the first iteration even at the largest regularisation, or non-finite
     /// derivatives. Hitting the iteration, time or regularisation limit is
-    /// not an error (see [`SolveStats::termination`]).
+    /// not an error (see [`SolveStats::termination`](crate::SolveStats::termination)).
     pub fn solve<D, C, P>(
         &mut self,
         problem: Problem<'_, D, C, P>,
@@ -430,207 +233,5 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             regularisation: self.reg,
             termination: (s.termination != Termination::Running).then_some(s.termination),
         }
-    }
-
-    /// One iteration of [`Session::iterate`] (see there) of the solve
-    /// started at `started`.
-    fn iterate<D, C, P>(
-        &mut self,
-        problem: &Problem<'_, D, C, P>,
-        started: Instant,
-    ) -> Result<IterationReport, IlqgError>
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: Cost<NX, NDX, NU> + ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        if self.sol.stats.termination != Termination::Running {
-            return Ok(self.report());
-        }
-        if !self.derivatives {
-            // The nominal plan came from a simulation-only trial. Within a
-            // session that trial was the last budgeted iteration (the
-            // session's exclusive borrow keeps `set_config` out), so this is
-            // a safeguard: differentiate the plan now.
-            self.nominal_derivatives(problem);
-        }
-        // Backward pass, raising the regularisation until it factors.
-        loop {
-            match self.backward(problem.dynamics) {
-                Backward::Ok => break,
-                Backward::NonFinite(knot) => {
-                    self.stop(Termination::NumericalFailure);
-                    return Err(IlqgError::NonFinite {
-                        stage: "backward pass",
-                        knot,
-                    });
-                }
-                Backward::Indefinite(knot) => {
-                    self.sol.stats.cholesky_failures += 1;
-                    if !self.increase_reg() {
-                        self.reg = self.config.regularisation.max;
-                        self.sol.stats.regularisation = self.reg;
-                        if !self.has_backward {
-                            self.stop(Termination::RegularisationLimit);
-                            return Err(IlqgError::BackwardPassFailed {
-                                knot,
-                                regularisation: self.reg,
-                            });
-                        }
-                        self.stop(Termination::RegularisationLimit);
-                        return Ok(self.report());
-                    }
-                }
-            }
-        }
-        self.has_backward = true;
-        std::mem::swap(&mut self.sol.gains, &mut self.b_gains);
-        std::mem::swap(&mut self.sol.feedforward, &mut self.b_ff);
-        std::mem::swap(&mut self.sol.clamped, &mut self.b_clamped);
-        std::mem::swap(&mut self.quu, &mut self.b_quu);
-        std::mem::swap(&mut self.quu_reg, &mut self.b_quu_reg);
-
-        let cfg = self.config;
-        let tolerance = cfg.cost_tolerance_absolute + cfg.cost_tolerance_relative * self.cost.abs();
-        let gradient = self.gradient_measure();
-        self.sol.stats.gradient = gradient;
-        let full_expected = -(self.dv1 + 0.5 * self.dv2);
-        self.sol.stats.iterations += 1;
-        if gradient < cfg.gradient_tolerance {
-            self.sol.stats.expected_improvement = full_expected;
-            self.sol.stats.actual_improvement = 0.0;
-            self.sol.stats.step = 0.0;
-            self.stop(Termination::GradientTolerance);
-            return Ok(self.report());
-        }
-        if full_expected <= tolerance {
-            self.sol.stats.expected_improvement = full_expected;
-            self.sol.stats.actual_improvement = 0.0;
-            self.sol.stats.step = 0.0;
-            self.stop(Termination::NoExpectedImprovement);
-            return Ok(self.report());
-        }
-
-        // Backtracking line search with the Armijo test.
-        let ls = cfg.line_search;
-        let mut alpha = ls.initial_step;
-        let mut accepted = None;
-        let mut expected = 0.0;
-        // The first trial computes the derivatives on the fly (an accepted
-        // trial then needs no extra pass); later trials, and every trial of
-        // the last budgeted iteration, only simulate, and an accepted one gets
-        // its derivatives afterwards if they are still needed.
-        let last_iteration = self.sol.stats.iterations >= self.max_iterations();
-        let mut fused = !last_iteration;
-        while alpha >= ls.min_step {
-            let (trial, bad) = self.forward(problem, alpha, fused);
-            let trial_fused = fused;
-            fused = false;
-            expected = -(alpha * self.dv1 + 0.5 * alpha * alpha * self.dv2);
-            if bad.is_some() {
-                self.sol.stats.non_finite_trials += 1;
-            } else {
-                let actual = self.cost - trial;
-                if actual > 0.0 && actual >= ls.armijo * expected {
-                    accepted = Some((alpha, trial, actual, trial_fused));
-                    break;
-                }
-            }
-            alpha *= ls.factor;
-        }
-        self.sol.stats.expected_improvement = expected;
-        match accepted {
-            Some((alpha, trial, actual, trial_fused)) => {
-                let converged = actual <= tolerance;
-                if !trial_fused && !last_iteration && !converged {
-                    self.trial_derivatives(problem);
-                    self.t_derivatives = true;
-                }
-                self.accept_trial(trial);
-                self.decrease_reg();
-                let s = &mut self.sol.stats;
-                s.actual_improvement = actual;
-                s.step = alpha;
-                s.cost = self.cost;
-                s.task_cost = self.task_cost;
-                s.regularisation = self.reg;
-                if converged {
-                    self.stop(Termination::CostTolerance);
-                    return Ok(self.report());
-                }
-            }
-            None => {
-                let s = &mut self.sol.stats;
-                s.line_search_failures += 1;
-                s.actual_improvement = 0.0;
-                s.step = 0.0;
-                if !self.increase_reg() {
-                    self.reg = cfg.regularisation.max;
-                    self.sol.stats.regularisation = self.reg;
-                    self.stop(Termination::RegularisationLimit);
-                    return Ok(self.report());
-                }
-                self.sol.stats.regularisation = self.reg;
-            }
-        }
-        if self.sol.stats.iterations >= self.max_iterations() {
-            self.stop(Termination::MaxIterations);
-        } else if let Some(budget) = cfg.time_budget
-            && started.elapsed().as_secs_f64() >= budget
-        {
-            self.stop(Termination::TimeBudget);
-        }
-        Ok(self.report())
-    }
-
-    /// Covariances and KL statistic of the current plan: the work of
-    /// [`Session::finish`] (see there).
-    fn finish<D, C, P>(&mut self, problem: &Problem<'_, D, C, P>)
-    where
-        D: Dynamics<NX, NDX, NU> + ?Sized,
-        C: ?Sized,
-        P: KlPrior<NX, NDX, NU> + ?Sized,
-    {
-        let &Problem {
-            dynamics,
-            prior,
-            lambda,
-            ..
-        } = problem;
-        let alpha = self.config.temperature;
-        let mut kl = 0.0;
-        for t in 0..self.horizon {
-            let term = prior.term(t);
-            let weight = alpha + if term.is_some() { lambda } else { 0.0 };
-            let cov = if !self.has_backward || weight == 0.0 {
-                SMatrix::zeros()
-            } else {
-                spd_inverse(&self.quu[t])
-                    .or_else(|| spd_inverse(&self.quu_reg[t]))
-                    .map(|inv| inv * weight)
-                    .unwrap_or_else(SMatrix::zeros)
-            };
-            self.sol.covariances[t] = cov;
-            if let Some(term) = term {
-                let mu_p = term.mean_at(dynamics, &self.sol.states[t]);
-                kl += gaussian_kl(&self.sol.controls[t], &cov, &mu_p, term.covariance);
-            }
-        }
-        self.sol.stats.kl = kl;
-        self.sol.stats.cost = self.cost;
-        self.sol.stats.task_cost = self.task_cost;
-        self.sol.stats.regularisation = self.reg;
-    }
-
-    fn gradient_measure(&self) -> f64 {
-        let mut sum = 0.0;
-        for (k, u) in self.sol.feedforward.iter().zip(self.sol.controls.iter()) {
-            let mut m: f64 = 0.0;
-            for i in 0..NU {
-                m = m.max(k[i].abs() / (u[i].abs() + 1.0));
-            }
-            sum += m;
-        }
-        sum / self.horizon as f64
     }
 }

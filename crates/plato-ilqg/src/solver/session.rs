@@ -7,11 +7,13 @@ use std::time::Instant;
 use nalgebra::{SMatrix, SVector};
 use plato_dynamics::Dynamics;
 
-use super::{Ilqg, IterationReport, Solution, SolveStats};
+use super::Ilqg;
 use crate::cost::Cost;
 use crate::error::IlqgError;
 use crate::prior::KlPrior;
 use crate::problem::Problem;
+use crate::solution::Solution;
+use crate::stats::{IterationReport, SolveStats, Termination};
 
 /// A solve in progress: returned by [`Ilqg::start`], it borrows the solver
 /// and keeps the [`Problem`], so every [`iterate`](Self::iterate) and the
@@ -213,7 +215,7 @@ where
     /// Iterates until a termination criterion, then
     /// [`finish`](Self::finish)es: the rest of [`Ilqg::solve`].
     pub fn run(mut self) -> Result<&'s Solution<NX, NDX, NU>, IlqgError> {
-        while self.solver.sol.stats.termination == super::Termination::Running {
+        while self.solver.sol.stats.termination == Termination::Running {
             self.iterate()?;
         }
         Ok(self.finish())
