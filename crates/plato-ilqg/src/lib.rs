@@ -89,7 +89,13 @@
 //!   also gets no feedback (it keeps its step `k`): a feedback on it would be
 //!   clamped in the forward pass, and the model would credit corrections that
 //!   cannot happen (a first-order ascent that otherwise stalls the line
-//!   search). [`Solution::clamped`] lists the dimensions without feedback.
+//!   search). If the smallest trial of a failed line search still clamps
+//!   the feedback of a control (one just inside its bound, on a system
+//!   that amplifies the deviations the feedback corrects), that control is
+//!   pinned at the bound it hit: later backward passes hold it there
+//!   without feedback until a step brings it onto the bound, and the
+//!   regularisation is not raised for that failure (it would not help).
+//!   [`Solution::clamped`] lists the dimensions without feedback.
 //!   `V` is updated with the unregularised Q terms,
 //!   `Vx = Qx + Kᵀ Quu k + Kᵀ Qu + Quxᵀ k`, `Vxx = Qxx + Kᵀ Quu K + Kᵀ Qux +
 //!   Quxᵀ K`.

@@ -23,7 +23,8 @@ pub struct Solution<const NX: usize, const NDX: usize, const NU: usize> {
     /// units).
     pub covariances: Vec<SMatrix<f64, NU, NU>>,
     /// Control dimensions without feedback at each knot (zero rows of
-    /// `gains`): clamped by the box QP, or free but sitting on a bound.
+    /// `gains`): clamped by the box QP, free but sitting on a bound, or
+    /// pinned at a bound after a failed line search (see the crate docs).
     pub clamped: Vec<[bool; NU]>,
     /// Statistics.
     pub stats: SolveStats,

@@ -20,6 +20,26 @@ mod forward;
 mod iteration;
 pub(crate) mod session;
 
+/// A control pinned at a bound, or not.
+///
+/// When the smallest trial of a failed line search clamped the feedback of
+/// a control (typically one just inside its bound, on a system that
+/// amplifies the deviations the feedback corrects), the local model had
+/// counted on corrections the box forbids, at any step length. The control
+/// is then pinned at the bound it hit: the following backward passes hold
+/// it there (a box-QP interval of zero width) without feedback, until a
+/// step brings it onto the bound; from there the usual rules apply. Pins
+/// are cleared at the start of a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pin {
+    /// Not clamped.
+    Free,
+    /// Clamped at the lower bound.
+    Lower,
+    /// Clamped at the upper bound.
+    Upper,
+}
+
 /// Max-entropy iLQG (iterative LQR with Gauss–Newton expansions) with box
 /// control limits and a KL prior; see the crate docs for the objective.
 ///
@@ -50,6 +70,11 @@ pub struct Ilqg<const NX: usize, const NDX: usize, const NU: usize> {
     b_quu_reg: Vec<SMatrix<f64, NU, NU>>,
     quu: Vec<SMatrix<f64, NU, NU>>,
     quu_reg: Vec<SMatrix<f64, NU, NU>>,
+    // Per knot: the bound at which the last line-search trial clamped each
+    // control's feedback (written by every trial with `α > 0`).
+    t_feedback_clamped: Vec<[Pin; NU]>,
+    // Per knot: the pinned controls (see `Pin`).
+    pins: Vec<[Pin; NU]>,
     has_backward: bool,
     // Whether `fx`, `fu`, `exp`, `term` belong to the nominal plan.
     derivatives: bool,
@@ -103,6 +128,8 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             b_quu_reg: vec![SMatrix::zeros(); t],
             quu: vec![SMatrix::zeros(); t],
             quu_reg: vec![SMatrix::zeros(); t],
+            t_feedback_clamped: vec![[Pin::Free; NU]; t],
+            pins: vec![[Pin::Free; NU]; t],
             has_backward: false,
             derivatives: false,
             t_derivatives: false,

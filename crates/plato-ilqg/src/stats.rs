@@ -74,8 +74,8 @@ pub struct SolveStats {
     pub jacobian_evaluations: usize,
     /// Projected-Newton iterations of the box QPs in the last backward pass.
     pub box_qp_iterations: usize,
-    /// Control dimensions without feedback (clamped by the box QPs, or on a
-    /// bound) in the last backward pass, summed over knots.
+    /// Control dimensions without feedback (clamped by the box QPs, on a
+    /// bound, or pinned at one) in the last backward pass, summed over knots.
     pub clamped: usize,
     /// Normalised feed-forward size `mean_t max_i |k_t,i| / (|u_t,i| + 1)` of
     /// the last backward pass.

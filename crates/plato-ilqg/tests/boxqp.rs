@@ -193,3 +193,142 @@ proptest! {
         }
     }
 }
+
+/// Regression (proptest case `acae726c…` in `proptest-regressions/boxqp.txt`
+/// of `solver_controls_stay_in_the_box`): on this open-loop unstable system
+/// with tight limits, 29 of the 30 optimal controls sit on a bound. The
+/// feedback of a control just inside its bound (3e-5 away, gain 1.6) was
+/// clamped in every line-search trial down to the smallest step, so the
+/// local model credited corrections the box forbids; the solver answered
+/// with more regularisation, and stopped at 100 iterations (regularisation
+/// 100, 46 line-search failures, gradient 0.124, cost 452.5 against the
+/// optimum 381.578). Such a control is now pinned at the bound it hit.
+#[test]
+fn feedback_clamped_at_a_bound_stalled_the_line_search() {
+    // nalgebra's Debug layout: one inner array per column.
+    let columns = |c: [[f64; 4]; 4]| SMatrix::<f64, 4, 4>::from_fn(|r, k| c[k][r]);
+    let a = columns([
+        [
+            1.2916362180539376,
+            -0.2275522541601544,
+            -0.18027640184017701,
+            -0.12662742570680538,
+        ],
+        [
+            -0.2923025465269738,
+            1.272608321611358,
+            0.0772647998505672,
+            -0.14743403541342182,
+        ],
+        [
+            0.1344708034182051,
+            0.1702458768938026,
+            1.2766408092549204,
+            -0.09077501510429646,
+        ],
+        [
+            0.19440201628845183,
+            -0.16353133028952824,
+            0.0,
+            0.8582233006102209,
+        ],
+    ]);
+    let b = SMatrix::<f64, 4, 2>::from_column_slice(&[
+        0.7497387297682059,
+        -0.39723910357994147,
+        -0.13601651474425971,
+        -0.10529921066610781,
+        0.3397260661366811,
+        -0.9304549481170913,
+        -0.6282127270309276,
+        0.0,
+    ]);
+    let c = SVector::<f64, 4>::new(
+        -0.012317275137294756,
+        -0.032071574931135355,
+        -0.07769184640634495,
+        -0.04964486649949113,
+    );
+    let q = columns([
+        [
+            1.4896481809420388,
+            0.30590969477886476,
+            0.5363564133972823,
+            -0.8667598502164934,
+        ],
+        [
+            0.30590969477886476,
+            2.158354668551968,
+            0.6929880210947837,
+            -1.244828411542787,
+        ],
+        [
+            0.5363564133972823,
+            0.6929880210947837,
+            1.2145430005558615,
+            -0.21495213101382338,
+        ],
+        [
+            -0.8667598502164934,
+            -1.244828411542787,
+            -0.21495213101382338,
+            2.1897965625968134,
+        ],
+    ]);
+    let r = SMatrix::<f64, 2, 2>::new(0.6574450972327928, 0.0, 0.0, 0.14399310788273217);
+    let qf = columns([
+        [
+            4.964197705333158,
+            -0.4539473825642546,
+            -1.257916922200555,
+            0.0,
+        ],
+        [
+            -0.4539473825642546,
+            1.0618693612662953,
+            0.197022278755925,
+            0.0,
+        ],
+        [
+            -1.257916922200555,
+            0.197022278755925,
+            3.74935804332372,
+            0.18296668781929323,
+        ],
+        [0.0, 0.0, 0.18296668781929323, 1.1879346703371483],
+    ]);
+    let xr = SVector::<f64, 4>::new(
+        -0.10986204944047617,
+        0.2270337687493479,
+        0.6245335027144177,
+        -0.814505277561805,
+    );
+    let ur = SVector::<f64, 2>::new(0.0, 0.6909752715565582);
+    let x0 = SVector::<f64, 4>::new(
+        0.779169530320074,
+        -0.20148882782573044,
+        0.0,
+        -1.7864454895401047,
+    );
+    let limit = 0.37685539802210377;
+    let sys = LinearSystem {
+        lower: SVector::repeat(-limit),
+        upper: SVector::repeat(limit),
+        ..LinearSystem::unbounded(a, b, c)
+    };
+    let cost = QuadraticCost::new(sys.clone(), xr, ur, q, r, qf).unwrap();
+    let mut solver = Ilqg::<4, 4, 2>::new(15, IlqgConfig::default()).unwrap();
+    let stats = solver
+        .solve(Problem::without_prior(&sys, &cost), &x0, None)
+        .unwrap()
+        .stats;
+    assert!(stats.converged, "{stats:?}");
+    assert!(
+        stats.iterations <= 70 && stats.line_search_failures <= 10,
+        "{stats:?}"
+    );
+    // The optimum, also reached (after 145 iterations) before the fix with a
+    // budget of 1000.
+    assert!((stats.cost - 381.578397369170).abs() < 1e-6, "{stats:?}");
+    assert_eq!(stats.clamped, 29, "{stats:?}");
+}

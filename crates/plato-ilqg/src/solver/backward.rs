@@ -12,7 +12,7 @@
 use nalgebra::{Cholesky, SMatrix};
 use plato_dynamics::Dynamics;
 
-use super::Ilqg;
+use super::{Ilqg, Pin};
 use crate::boxqp::{box_qp, masked_hessian};
 use crate::config::RegularisationKind;
 
@@ -106,8 +106,16 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             let mut quu_r = quu_r;
             symmetrise(&mut quu_r);
             let u = &self.sol.controls[t];
-            let lo = lower - u;
-            let hi = upper - u;
+            let mut lo = lower - u;
+            let mut hi = upper - u;
+            // A pinned control is held at its bound (a box of zero width).
+            for i in 0..NU {
+                match self.pins[t][i] {
+                    Pin::Free => {}
+                    Pin::Lower => hi[i] = lo[i],
+                    Pin::Upper => lo[i] = hi[i],
+                }
+            }
             let Some(qp) = box_qp(&quu_r, &qu, &lo, &hi, &self.sol.feedforward[t], &qp_cfg) else {
                 return Backward::Indefinite(t);
             };
@@ -120,9 +128,12 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             // (first-order ascent). Such dimensions keep their feed-forward
             // step `k` but get no feedback; the gains of the others are
             // computed on the reduced free subspace.
+            // Pinned controls (see `Pin`) get no feedback either.
             let mut feedback = qp.free;
             for i in 0..NU {
-                if feedback[i] && (u[i] <= lower[i] || u[i] >= upper[i]) {
+                if feedback[i]
+                    && (u[i] <= lower[i] || u[i] >= upper[i] || self.pins[t][i] != Pin::Free)
+                {
                     feedback[i] = false;
                 }
             }

@@ -4,7 +4,7 @@
 
 use plato_dynamics::Dynamics;
 
-use super::Ilqg;
+use super::{Ilqg, Pin};
 use crate::cost::Cost;
 use crate::prior::{KlPrior, prior_penalty, prior_penalty_expansion};
 use crate::problem::Problem;
@@ -58,7 +58,22 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
                 let dx = dynamics.difference(&self.sol.states[t], &x);
                 u += self.sol.gains[t] * dx;
             }
+            let raw = u;
             let u = u.sup(&lower).inf(&upper);
+            if alpha != 0.0 {
+                // `ū + α k` lies in the box for `α <= 1`: a clamp here is the
+                // feedback's (or rounding's, on a dimension without feedback).
+                let hits = &mut self.t_feedback_clamped[t];
+                for i in 0..NU {
+                    hits[i] = if self.sol.clamped[t][i] || raw[i] == u[i] {
+                        Pin::Free
+                    } else if raw[i] < u[i] {
+                        Pin::Lower
+                    } else {
+                        Pin::Upper
+                    };
+                }
+            }
             self.t_controls[t] = u;
             on_nominal = on_nominal && same_state && self.jac_valid[t] && u == self.sol.controls[t];
             let (l, p, next) = if fused {

@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use plato_dynamics::Dynamics;
 
-use super::Ilqg;
 use super::backward::Backward;
+use super::{Ilqg, Pin};
 use crate::cost::Cost;
 use crate::error::IlqgError;
 use crate::prior::KlPrior;
@@ -228,6 +228,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             self.t_derivatives = true;
         }
         self.accept_trial(accepted.cost);
+        self.release_pins(problem.dynamics);
         self.decrease_reg();
         let s = &mut self.sol.stats;
         s.actual_improvement = accepted.improvement;
@@ -238,19 +239,52 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         converged
     }
 
-    /// Records a failed line search and raises the regularisation; returns
-    /// `false` if it passed its maximum (the solve stops).
+    /// Records a failed line search. If its smallest trial clamped the
+    /// feedback of controls not pinned yet, those are pinned at the bound
+    /// they hit (see [`Pin`]) and the regularisation is kept: the step
+    /// failed because the local model assumed corrections the box forbids,
+    /// which more regularisation would not fix. Otherwise the
+    /// regularisation is raised. Returns `false` if it passed its maximum
+    /// (the solve stops).
     fn reject_step(&mut self) -> bool {
         let s = &mut self.sol.stats;
         s.line_search_failures += 1;
         s.actual_improvement = 0.0;
         s.step = 0.0;
+        let mut pinned = false;
+        for (pins, hits) in self.pins.iter_mut().zip(&self.t_feedback_clamped) {
+            for (pin, &hit) in pins.iter_mut().zip(hits) {
+                if hit != Pin::Free && *pin == Pin::Free {
+                    *pin = hit;
+                    pinned = true;
+                }
+            }
+        }
+        if pinned {
+            return true;
+        }
         let within = self.increase_reg();
         if !within {
             self.reg = self.config.regularisation.max;
         }
         self.sol.stats.regularisation = self.reg;
         within
+    }
+
+    /// Releases the pins of controls that reached a bound (from there the
+    /// box QP decides whether they stay, and they get no feedback anyway).
+    fn release_pins<D>(&mut self, dynamics: &D)
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+    {
+        let (lower, upper) = (dynamics.control_lower(), dynamics.control_upper());
+        for (pins, u) in self.pins.iter_mut().zip(&self.sol.controls) {
+            for i in 0..NU {
+                if u[i] <= lower[i] || u[i] >= upper[i] {
+                    pins[i] = Pin::Free;
+                }
+            }
+        }
     }
 
     /// Normalised feed-forward size `mean_t max_i |k_t,i| / (|u_t,i| + 1)`.

@@ -152,6 +152,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         check_initial_state(x0)?;
         self.x0 = *x0;
         self.has_backward = false;
+        self.pins.fill([super::Pin::Free; NU]);
         self.sol.stats.rollouts = 0;
         self.sol.stats.jacobian_evaluations = 0;
         let (total, bad) = self.forward(&problem, 0.0, true);
