@@ -89,7 +89,13 @@
 //!   also gets no feedback (it keeps its step `k`): a feedback on it would be
 //!   clamped in the forward pass, and the model would credit corrections that
 //!   cannot happen (a first-order ascent that otherwise stalls the line
-//!   search). [`Solution::clamped`] lists the dimensions without feedback.
+//!   search). If the smallest trial of a failed line search still clamps
+//!   the feedback of a control (one just inside its bound, on a system
+//!   that amplifies the deviations the feedback corrects), that control is
+//!   pinned at the bound it hit: later backward passes hold it there
+//!   without feedback until a step brings it onto the bound, and the
+//!   regularisation is not raised for that failure (it would not help).
+//!   [`Solution::clamped`] lists the dimensions without feedback.
 //!   `V` is updated with the unregularised Q terms,
 //!   `Vx = Qx + Kᵀ Quu k + Kᵀ Qu + Quxᵀ k`, `Vxx = Qxx + Kᵀ Quu K + Kᵀ Qux +
 //!   Quxᵀ K`.
@@ -184,15 +190,17 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod boxqp;
-pub mod config;
-pub mod controller;
-pub mod cost;
-pub mod error;
-pub mod mpc;
-pub mod prior;
-pub mod problem;
-pub mod solver;
+mod boxqp;
+mod config;
+mod controller;
+mod cost;
+mod error;
+mod mpc;
+mod prior;
+mod problem;
+mod solution;
+mod solver;
+mod stats;
 
 pub use boxqp::{BoxQpSolution, box_qp};
 pub use config::{
@@ -207,7 +215,10 @@ pub use prior::{
     prior_penalty, prior_penalty_expansion,
 };
 pub use problem::Problem;
-pub use solver::{Ilqg, IterationReport, Session, Solution, SolveStats, Termination};
+pub use solution::Solution;
+pub use solver::Ilqg;
+pub use solver::session::Session;
+pub use stats::{IterationReport, SolveStats, Termination};
 
 /// The README's example, compiled and run as a doctest.
 #[cfg(doctest)]

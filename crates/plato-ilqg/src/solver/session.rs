@@ -7,11 +7,13 @@ use std::time::Instant;
 use nalgebra::{SMatrix, SVector};
 use plato_dynamics::Dynamics;
 
-use super::{Ilqg, IterationReport, Solution, SolveStats};
+use super::Ilqg;
 use crate::cost::Cost;
 use crate::error::IlqgError;
 use crate::prior::KlPrior;
 use crate::problem::Problem;
+use crate::solution::Solution;
+use crate::stats::{IterationReport, SolveStats, Termination};
 
 /// A solve in progress: returned by [`Ilqg::start`], it borrows the solver
 /// and keeps the [`Problem`], so every [`iterate`](Self::iterate) and the
@@ -150,6 +152,7 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         check_initial_state(x0)?;
         self.x0 = *x0;
         self.has_backward = false;
+        self.pins.fill([super::Pin::Free; NU]);
         self.sol.stats.rollouts = 0;
         self.sol.stats.jacobian_evaluations = 0;
         let (total, bad) = self.forward(&problem, 0.0, true);
@@ -213,7 +216,7 @@ where
     /// Iterates until a termination criterion, then
     /// [`finish`](Self::finish)es: the rest of [`Ilqg::solve`].
     pub fn run(mut self) -> Result<&'s Solution<NX, NDX, NU>, IlqgError> {
-        while self.solver.sol.stats.termination == super::Termination::Running {
+        while self.solver.sol.stats.termination == Termination::Running {
             self.iterate()?;
         }
         Ok(self.finish())
