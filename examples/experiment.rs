@@ -31,7 +31,7 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     }
     if let Some(dir) = &args.claims {
-        return plato::experiments::run_claims_command(dir);
+        return plato::experiments::run_claims_command(dir, args.primary.as_deref());
     }
     if let Some(dir) = &args.lambda_rule {
         return plato::experiments::run_lambda_rule_command(dir);

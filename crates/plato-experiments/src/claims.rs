@@ -491,14 +491,44 @@ pub fn write_claims_with(
     Ok(report)
 }
 
-/// The whole `--claims DIR` command: [`write_claims`], print the text
-/// report and where the table went. Exit code 0 when the check ran
-/// (whatever the verdicts), 1 on an error (printed).
-pub fn run_claims_command(dir: &Path) -> ExitCode {
-    match write_claims(dir) {
+/// The file name of the claims table about the PLATO arm `primary`:
+/// [`CLAIMS_FILE`] for `None`, else `claims.<label>.md` with every
+/// character outside `[A-Za-z0-9._-]` replaced by `_`.
+pub fn claims_file_name(primary: Option<&str>) -> String {
+    match primary {
+        None => CLAIMS_FILE.to_string(),
+        Some(label) => {
+            let slug: String = label
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            format!("claims.{slug}.md")
+        }
+    }
+}
+
+/// The whole `--claims DIR [--primary LABEL]` command: the claims about
+/// the first PLATO arm (or the arm labelled `primary`), printed as text
+/// and written to `DIR/`[`claims_file_name`]. Exit code 0 when the check
+/// ran (whatever the verdicts), 1 on an error (printed).
+pub fn run_claims_command(dir: &Path, primary: Option<&str>) -> ExitCode {
+    let options = match primary {
+        Some(label) => ClaimOptions::with_primary(label),
+        None => ClaimOptions::default(),
+    };
+    let file = dir.join(claims_file_name(primary));
+    let written = check_dir_with(dir, &options)
+        .and_then(|report| write_atomic(&file, &report.to_markdown()).map(|()| report));
+    match written {
         Ok(report) => {
             print!("{}", report.to_text());
-            println!("wrote {}", dir.join(CLAIMS_FILE).display());
+            println!("wrote {}", file.display());
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -45,6 +45,9 @@ options:
                prints each comparison (BETTER/LEVEL/WORSE/INCONCLUSIVE, 10 % margin) and
                whether the claim holds (PASS/FAIL/INCONCLUSIVE/N/A) with 95 % intervals,
                writes D/claims.md
+  --primary L  (with --claims) check the claims about the PLATO arm labelled L instead of
+               the first PLATO arm; writes D/claims.<L, with every character outside
+               [A-Za-z0-9._-] as _>.md
   --help       print this text";
 
 /// Parsed command-line options.
@@ -69,6 +72,9 @@ pub struct CliArgs {
     /// `--claims DIR`: check the paper's claims on the run in `DIR`
     /// instead of training (see [`check_claims`](crate::check_claims)).
     pub claims: Option<PathBuf>,
+    /// `--primary LABEL`: with `--claims`, the PLATO arm the claims are
+    /// about (see [`ClaimOptions::primary`](crate::ClaimOptions)).
+    pub primary: Option<String>,
     /// `--lambda-rule DIR`: apply the paper's rule for `λ` to the tuning
     /// run in `DIR` instead of training (see [`choose_lambda`](crate::choose_lambda)).
     pub lambda_rule: Option<PathBuf>,
@@ -119,6 +125,7 @@ impl CliArgs {
                 "--config" => out.config = Some(PathBuf::from(value("--config")?)),
                 "--preset" => out.preset = Some(value("--preset")?),
                 "--claims" => out.claims = Some(PathBuf::from(value("--claims")?)),
+                "--primary" => out.primary = Some(value("--primary")?),
                 "--report" => out.report = Some(PathBuf::from(value("--report")?)),
                 "--lambda-rule" => {
                     out.lambda_rule = Some(PathBuf::from(value("--lambda-rule")?));
@@ -157,6 +164,11 @@ impl CliArgs {
         if out.merge && (out.shard.is_some() || out.resume) {
             return Err(ExperimentError::Usage(format!(
                 "--merge combines finished shards: it takes no --shard or --resume\n{USAGE}"
+            )));
+        }
+        if out.primary.is_some() && out.claims.is_none() {
+            return Err(ExperimentError::Usage(format!(
+                "--primary names the PLATO arm of --claims DIR: it needs --claims\n{USAGE}"
             )));
         }
         Ok(out)
@@ -278,7 +290,7 @@ pub fn run_preset_example(name: &str) -> ExitCode {
         return ExitCode::SUCCESS;
     }
     if let Some(dir) = &args.claims {
-        return crate::claims::run_claims_command(dir);
+        return crate::claims::run_claims_command(dir, args.primary.as_deref());
     }
     if let Some(dir) = &args.lambda_rule {
         return crate::lambda_rule::run_lambda_rule_command(dir);

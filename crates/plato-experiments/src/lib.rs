@@ -160,8 +160,8 @@ mod survival;
 pub use claims::{
     Accept, CENSORED_SHARE, CLAIMS_FILE, ClaimOptions, ClaimResult, ClaimsReport, Comparison,
     NON_INFERIORITY_MARGIN, Quantity, Sense, Verdict, check_claims, check_claims_with, check_dir,
-    check_dir_with, claim_verdict, compare, comparison_table, load_arms, markdown_table,
-    one_sample, run_claims_command, write_claims, write_claims_with,
+    check_dir_with, claim_verdict, claims_file_name, compare, comparison_table, load_arms,
+    markdown_table, one_sample, run_claims_command, write_claims, write_claims_with,
 };
 pub use cli::{CliArgs, USAGE, run_and_report, run_preset, run_preset_example};
 pub use config::{

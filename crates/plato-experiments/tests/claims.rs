@@ -11,8 +11,8 @@ use plato_algos::IterationRecord;
 use plato_experiments::JSONL_FILE;
 use plato_experiments::{Arm, CliArgs, Experiment, ExperimentError, run};
 use plato_experiments::{
-    CLAIMS_FILE, ClaimResult, Comparison, Verdict, check_claims, check_dir, comparison_table,
-    markdown_table, write_claims,
+    CLAIMS_FILE, ClaimResult, Comparison, Verdict, check_claims, check_dir, claims_file_name,
+    comparison_table, markdown_table, write_claims,
 };
 use plato_experiments::{CONFIG_FILE, RESOLVED_FILE};
 
@@ -718,6 +718,15 @@ fn claims_flag_parses_and_is_refused_where_it_would_train() {
         .expect_err("refused");
     assert!(e.to_string().contains("--claims"), "{e}");
     assert!(CliArgs::parse(["--claims"]).is_err());
+    let a = CliArgs::parse(["--claims", "results/x", "--primary", "plato trust"]).expect("parses");
+    assert_eq!(a.primary.as_deref(), Some("plato trust"));
+    let e = CliArgs::parse(["--primary", "plato"]).expect_err("--primary needs --claims");
+    assert!(e.to_string().contains("--primary"), "{e}");
+    assert_eq!(claims_file_name(None), CLAIMS_FILE);
+    assert_eq!(
+        claims_file_name(Some("plato(trust, 16 nats)")),
+        "claims.plato_trust__16_nats_.md"
+    );
 }
 
 #[test]
