@@ -10,8 +10,8 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::EvalProtocol;
 use crate::error::AlgoError;
+use crate::protocol::EvalProtocol;
 use crate::seeds::{TaskRng, standard_normal};
 use crate::stats::mean_std;
 use crate::task::Task;

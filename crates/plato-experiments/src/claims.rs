@@ -16,6 +16,7 @@ use crate::records::{read_run_folder, write_atomic};
 use plato_algos::Interval;
 
 mod checks;
+mod context;
 mod data;
 mod performance;
 mod render;

@@ -5,7 +5,7 @@ use plato_algos::Method;
 use plato_quadrotor::ObservationKind;
 
 use super::ClaimResult;
-use super::checks::{Compared, Ctx, Head, quantity};
+use super::context::{Compared, Ctx, Head, quantity};
 use super::data::{ArmStat, fmt_mttf, mttf_area, mttf_at, point};
 use super::roles::{Role, is_plato, observes_sensor, role};
 use super::verdict::{Accept, CENSORED_SHARE, Sense};

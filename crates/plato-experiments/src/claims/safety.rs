@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use plato_world::WorldConfig;
 
 use super::ClaimResult;
-use super::checks::{Compared, Ctx, Head, quantity, too_few_seeds};
+use super::context::{Compared, Ctx, Head, quantity, too_few_seeds};
 use super::data::{LEVEL, failures, failures_from, fmt_ci, rate_per_2min};
 use super::roles::is_mixture;
 use super::verdict::{Accept, Sense, one_sample};
