@@ -1,20 +1,11 @@
 //! A robot that is not the quadrotor, written only against the public APIs
 //! of plato-dynamics, plato-ilqg and plato-algos, as an outside project
-//! would: a point-mass drone flying along +x through a 2-D forest of discs,
-//! sensing the trunks with a fan of range beams.
-//!
-//! * [`PointMass`]: state `[p_x, p_y, v_x, v_y]` (m, m/s), control the
-//!   acceleration `[a_x, a_y]` in m/s² (box ±4), linear drag, semi-implicit
-//!   Euler at 20 Hz; analytic Jacobians (a vector space: the default
-//!   `integrate` and `difference`).
-//! * [`DiscForest`]: trunks (discs of radius 0.3-0.6 m, 0.06 per m²) in a
-//!   10 m wide corridor, bucketed by 1 m of x.
-//! * [`ForestCost`]: fly at 2 m/s along +x near the centre line, small
-//!   controls, a squared hinge on the clearance to every trunk (analytic
-//!   gradient, Gauss–Newton Hessian; the values come from the expansions).
-//! * [`ForestTask`]: observation = lateral offset, velocity and 15
-//!   normalised ranges over ±90°; a crash is a trunk contact, leaving the
-//!   corridor is an envelope exit; respawn 5 m further on at cruise speed.
+//! would: a point-mass drone ([`PointMass`]: state `[p_x, p_y, v_x, v_y]` in
+//! m and m/s, control the acceleration in m/s², box ±4, linear drag, 20 Hz)
+//! flying along +x through a 10 m wide corridor of trunks ([`DiscForest`])
+//! at 2 m/s ([`ForestCost`]: analytic gradient, Gauss–Newton Hessian),
+//! sensing them with 15 range beams over ±90° ([`ForestTask`]: a trunk
+//! contact is a crash, leaving the corridor an envelope exit).
 
 #![allow(dead_code)]
 
@@ -26,31 +17,20 @@ use plato_dynamics::Dynamics;
 use plato_ilqg::{Cost, StageExpansion, TerminalExpansion};
 use rand::{Rng, SeedableRng};
 
-/// State `[p_x, p_y, v_x, v_y]`.
-pub type State = SVector<f64, 4>;
-/// Control `[a_x, a_y]` (m/s²).
-pub type Control = SVector<f64, 2>;
+pub type State = SVector<f64, 4>; // [p_x, p_y, v_x, v_y] (m, m/s)
+pub type Control = SVector<f64, 2>; // [a_x, a_y] (m/s²)
 
-/// Control period (s).
-pub const DT: f64 = 0.05;
-/// Linear drag (1/s).
-pub const DRAG: f64 = 0.5;
-/// Acceleration bound (m/s²).
-pub const MAX_ACCEL: f64 = 4.0;
-/// Radius of the drone's collision disc (m).
-pub const ROBOT_RADIUS: f64 = 0.2;
-/// Half width of the corridor (m).
-pub const HALF_WIDTH: f64 = 5.0;
-/// Cruise speed along +x (m/s).
-pub const CRUISE: f64 = 2.0;
-/// Number of range beams.
-pub const BEAMS: usize = 15;
-/// Range of the beams (m).
-pub const MAX_RANGE: f64 = 6.0;
-/// Observation length: lateral offset, velocity (2), ranges.
-pub const OBS_DIM: usize = 3 + BEAMS;
-/// Noise on the velocity (m/s) and on each range (m) in training.
-pub const OBSERVATION_NOISE: f64 = 0.02;
+// The robot's constants.
+pub const DT: f64 = 0.05; // control period (s)
+pub const DRAG: f64 = 0.5; // linear drag (1/s)
+pub const MAX_ACCEL: f64 = 4.0; // acceleration bound (m/s²)
+pub const ROBOT_RADIUS: f64 = 0.2; // radius of the drone's collision disc (m)
+pub const HALF_WIDTH: f64 = 5.0; // half width of the corridor (m)
+pub const CRUISE: f64 = 2.0; // cruise speed along +x (m/s)
+pub const BEAMS: usize = 15; // number of range beams
+pub const MAX_RANGE: f64 = 6.0; // range of the beams (m)
+pub const OBS_DIM: usize = 3 + BEAMS; // observation length: lateral offset, velocity (2), ranges
+pub const OBSERVATION_NOISE: f64 = 0.02; // noise on the velocity (m/s) and on each range (m) in training
 
 /// A point mass with linear drag.
 #[derive(Debug, Clone, Copy, Default)]
@@ -98,12 +78,10 @@ impl Dynamics<4, 4, 2> for PointMass {
     }
 }
 
-/// A trunk: centre (m) and radius (m).
+/// A trunk: centre and radius (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Disc {
-    /// Centre.
     pub centre: Vector2<f64>,
-    /// Radius.
     pub radius: f64,
 }
 
@@ -121,11 +99,8 @@ impl DiscForest {
             if rng.random::<f64>() < 0.6 {
                 let x = b as f64 + rng.random::<f64>();
                 let y = (rng.random::<f64>() * 2.0 - 1.0) * HALF_WIDTH;
-                let radius = 0.3 + 0.3 * rng.random::<f64>();
-                trunks.push(Disc {
-                    centre: Vector2::new(x, y),
-                    radius,
-                });
+                let (centre, radius) = (Vector2::new(x, y), 0.3 + 0.3 * rng.random::<f64>());
+                trunks.push(Disc { centre, radius });
             }
         }
         DiscForest(buckets)
@@ -301,11 +276,7 @@ impl Task<4, 4, 2> for ForestTask {
     }
 
     fn respawn(&mut self, last: &State, _rng: &mut TaskRng) -> Result<State, AlgoError> {
-        self.cruise_state_near(if last[0].is_finite() {
-            last[0] + 5.0
-        } else {
-            5.0
-        })
+        self.cruise_state_near(if last[0].is_finite() { last[0] } else { 0.0 } + 5.0)
     }
 
     fn progress_m(&self, x: &State) -> f64 {
@@ -322,9 +293,7 @@ impl EvaluationFlights<4, 4, 2> for ForestTask {
             noise: 0.0,
             ..ForestTask::new(world)
         };
-        Ok((
-            task,
-            derive_seed(self.seed, Stream::EVAL_NOISE, 0, k as u64),
-        ))
+        let noise_seed = derive_seed(self.seed, Stream::EVAL_NOISE, 0, k as u64);
+        Ok((task, noise_seed))
     }
 }

@@ -20,7 +20,9 @@
 //! // Every paper experiment is a preset, at quick or paper scale.
 //! let paper = load_preset("forest_camera", Scale::Paper).unwrap();
 //! assert_eq!(paper.seeds.len(), 10);
-//! assert_eq!(paper.arms.len(), 10); // PLATO, supervised, DAgger x4, coaching x4
+//! // PLATO (the paper's fixed lambda), supervised, DAgger x4, coaching x4 and
+//! // PLATO with the trust-region lambda, the project's default.
+//! assert_eq!(paper.arms.len(), 11);
 //!
 //! // Or write your own file; mistakes are reported with the field's path.
 //! let text = r#"
