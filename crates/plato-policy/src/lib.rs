@@ -160,6 +160,10 @@ mod loss;
 mod matmul;
 mod mlp;
 mod normalisation;
+mod onnx;
+mod onnx_eval;
+mod onnx_model;
+mod protobuf;
 mod real;
 mod train;
 
@@ -174,6 +178,8 @@ pub use error::{FormatSource, PolicyError};
 pub use io::{FORMAT_NAME, FORMAT_VERSION};
 pub use mlp::GaussianMlp;
 pub use normalisation::ZERO_STD_RELATIVE;
+pub use onnx::{ONNX_IR_VERSION, ONNX_OPSET, OnnxPrecision};
+pub use onnx_model::{OnnxModel, OnnxTensor, OnnxValueInfo};
 pub use train::{AdamFitter, TrainReport};
 
 /// The README's example, compiled and run as a doctest.

@@ -23,3 +23,4 @@ mod finiteness;
 mod gradients;
 mod io;
 mod learning;
+mod onnx;
