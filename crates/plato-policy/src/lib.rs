@@ -179,6 +179,7 @@ pub use io::{FORMAT_NAME, FORMAT_VERSION};
 pub use mlp::GaussianMlp;
 pub use normalisation::ZERO_STD_RELATIVE;
 pub use onnx::{ONNX_IR_VERSION, ONNX_OPSET, OnnxPrecision};
+pub use onnx_eval::MAX_TENSOR_ENTRIES;
 pub use onnx_model::{OnnxModel, OnnxTensor, OnnxValueInfo};
 pub use train::{AdamFitter, TrainReport};
 

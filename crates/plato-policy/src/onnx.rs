@@ -19,6 +19,7 @@ use std::path::Path;
 
 use crate::config::Activation;
 use crate::error::PolicyError;
+use crate::io::FORMAT_NAME;
 use crate::mlp::GaussianMlp;
 use crate::protobuf::Writer;
 
@@ -200,7 +201,7 @@ impl<const NU: usize> GaussianMlp<NU> {
             value_info(gr, 12, "covariance", elem, &[Some(NU), Some(NU)]);
         });
         m.message(8, |o| o.int(2, ONNX_OPSET)); // opset_import (default domain)
-        for (key, value) in self.onnx_metadata() {
+        for (key, value) in self.onnx_metadata(g.precision) {
             m.message(14, |e| {
                 e.string(1, key);
                 e.string(2, &value);
@@ -210,7 +211,7 @@ impl<const NU: usize> GaussianMlp<NU> {
     }
 
     /// The `metadata_props` of an exported model.
-    fn onnx_metadata(&self) -> Vec<(&'static str, String)> {
+    fn onnx_metadata(&self, precision: OnnxPrecision) -> Vec<(&'static str, String)> {
         let cov: Vec<f64> = (0..NU)
             .flat_map(|i| (0..NU).map(move |j| (i, j)))
             .map(|(i, j)| self.covariance[(i, j)])
@@ -219,8 +220,13 @@ impl<const NU: usize> GaussianMlp<NU> {
             Activation::Relu => "relu",
             Activation::Tanh => "tanh",
         };
+        let element_type = match precision {
+            OnnxPrecision::F64 => "double",
+            OnnxPrecision::F32 => "float",
+        };
         vec![
-            ("plato.format", "plato-policy/gaussian-mlp".to_string()),
+            ("plato.format", FORMAT_NAME.to_string()),
+            ("plato.element_type", element_type.to_string()),
             ("plato.action_dim", NU.to_string()),
             ("plato.observation_dim", self.observation_dim.to_string()),
             ("plato.hidden", format!("{:?}", self.config.hidden)),

@@ -7,6 +7,26 @@ use crate::error::PolicyError;
 use crate::onnx_model::{Node, OnnxTensor};
 use crate::protobuf::malformed;
 
+/// The most entries a tensor computed by the evaluator may have (2²⁵,
+/// 256 MiB of `f64`): a larger result, which a crafted file could ask for
+/// (e.g. the product of two empty-looking matrices of huge outer
+/// dimensions), is a [`PolicyError::Format`] instead of an allocation
+/// failure.
+pub const MAX_TENSOR_ENTRIES: usize = 1 << 25;
+
+/// The number of entries of a tensor of dimensions `dims`, or an error if
+/// it overflows or exceeds [`MAX_TENSOR_ENTRIES`].
+pub(crate) fn entry_count(dims: &[usize], what: &str) -> Result<usize, PolicyError> {
+    dims.iter()
+        .try_fold(1usize, |a, &d| a.checked_mul(d))
+        .filter(|&n| n <= MAX_TENSOR_ENTRIES)
+        .ok_or_else(|| {
+            malformed(format!(
+                "{what}: dimensions {dims:?} exceed {MAX_TENSOR_ENTRIES} entries"
+            ))
+        })
+}
+
 /// The result of `node` on the tensors in `env`.
 ///
 /// # Errors
@@ -73,7 +93,8 @@ fn broadcast(
                 a.dims, b.dims
             )));
         }
-        dims.push(x.max(y));
+        // A dimension of 1 takes the other's size (including 0).
+        dims.push(if x == 1 { y } else { x });
     }
     // Row-major strides, zero along stretched dimensions.
     let strides = |d: &[usize]| {
@@ -85,8 +106,15 @@ fn broadcast(
         }
         s
     };
+    let count = entry_count(&dims, "broadcast result")?;
+    if count == 0 {
+        return Ok(OnnxTensor {
+            dims,
+            values: Vec::new(),
+        });
+    }
+    // Every dimension is now at most `count`, so the strides cannot overflow.
     let (sa, sb) = (strides(&da), strides(&db));
-    let count: usize = dims.iter().product();
     let mut values = Vec::with_capacity(count);
     let mut index = vec![0; rank];
     for _ in 0..count {
@@ -171,7 +199,7 @@ fn gemm(
             b.values[p * cb + j]
         }
     };
-    let mut values = Vec::with_capacity(m * n);
+    let mut values = Vec::with_capacity(entry_count(&[m, n], "Gemm/MatMul result")?);
     for i in 0..m {
         for j in 0..n {
             let dot: f64 = (0..k).map(|p| at(i, p) * bt(p, j)).sum();
@@ -182,8 +210,78 @@ fn gemm(
         dims: vec![m, n],
         values,
     };
-    match c {
-        None => Ok(product),
-        Some(c) => broadcast(&product, c, |p, cv| p + flags.beta * cv),
+    let Some(c) = c else {
+        return Ok(product);
+    };
+    let sum = broadcast(&product, c, |p, cv| p + flags.beta * cv)?;
+    if sum.dims != product.dims {
+        return Err(malformed(format!(
+            "Gemm: C of dimensions {:?} does not broadcast to {:?}",
+            c.dims, product.dims
+        )));
+    }
+    Ok(sum)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tensor(dims: &[usize], values: &[f64]) -> OnnxTensor {
+        OnnxTensor {
+            dims: dims.to_vec(),
+            values: values.to_vec(),
+        }
+    }
+
+    #[test]
+    fn broadcasting_follows_numpy() {
+        let a = tensor(&[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        let row = tensor(&[3], &[10.0, 20.0, 30.0]);
+        let col = tensor(&[2, 1], &[100.0, 200.0]);
+        let sum = broadcast(&a, &row, |x, y| x + y).unwrap();
+        assert_eq!(sum.values, [11.0, 22.0, 33.0, 14.0, 25.0, 36.0]);
+        let prod = broadcast(&col, &row, |x, y| x * y).unwrap();
+        assert_eq!(prod.dims, [2, 3]);
+        assert_eq!(prod.values, [1e3, 2e3, 3e3, 2e3, 4e3, 6e3]);
+        // A dimension of 1 stretches to 0, not the other way round.
+        let empty = broadcast(&tensor(&[1], &[1.0]), &tensor(&[0], &[]), |x, y| x + y).unwrap();
+        assert_eq!(empty.dims, [0]);
+        assert!(broadcast(&a, &tensor(&[2], &[1.0, 2.0]), |x, y| x + y).is_err());
+    }
+
+    #[test]
+    fn gemm_honours_its_attributes() {
+        let a = tensor(&[2, 2], &[1.0, 2.0, 3.0, 4.0]);
+        let b = tensor(&[2, 2], &[5.0, 6.0, 7.0, 8.0]);
+        let c = tensor(&[2], &[1.0, -1.0]);
+        let flags = GemmFlags {
+            trans_a: true,
+            trans_b: true,
+            alpha: 2.0,
+            beta: 3.0,
+        };
+        // Aᵀ Bᵀ = [[1·5+3·6, 1·7+3·8], [2·5+4·6, 2·7+4·8]] = [[23, 31], [34, 46]].
+        let y = gemm(&a, &b, Some(&c), flags).unwrap();
+        assert_eq!(y.values, [49.0, 59.0, 71.0, 89.0]);
+        let plain = gemm(&a, &b, None, GemmFlags::default()).unwrap();
+        assert_eq!(plain.values, [19.0, 22.0, 43.0, 50.0]);
+        // C may not widen the product.
+        let wide = tensor(&[2, 2, 1], &[0.0; 4]);
+        assert!(gemm(&a, &b, Some(&wide), GemmFlags::default()).is_err());
+        assert!(gemm(&a, &tensor(&[3, 1], &[0.0; 3]), None, GemmFlags::default()).is_err());
+    }
+
+    #[test]
+    fn results_too_large_are_errors_not_allocations() {
+        // Two empty matrices whose product would have 2⁴⁰ entries.
+        let a = tensor(&[1 << 20, 0], &[]);
+        let b = tensor(&[0, 1 << 20], &[]);
+        assert!(gemm(&a, &b, None, GemmFlags::default()).is_err());
+        let col = tensor(&[1 << 13, 1], &vec![0.0; 1 << 13]);
+        let row = tensor(&[1 << 13], &vec![0.0; 1 << 13]);
+        assert!(broadcast(&col, &row, |x, y| x + y).is_err());
+        assert!(entry_count(&[usize::MAX, 2], "x").is_err());
+        assert_eq!(entry_count(&[3, 0, usize::MAX], "x").unwrap(), 0);
     }
 }

@@ -10,7 +10,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::error::PolicyError;
-use crate::onnx_eval::eval_node;
+use crate::onnx_eval::{entry_count, eval_node};
 use crate::protobuf::{Reader, Value, malformed};
 
 /// A dense tensor, row-major.
@@ -197,19 +197,34 @@ impl OnnxModel {
 
 /// `input` against the declared dimensions (symbolic ones match any size).
 fn check_input(declared: &OnnxValueInfo, input: &OnnxTensor) -> Result<(), PolicyError> {
-    let count: usize = input.dims.iter().product();
-    let fits = input.dims.len() == declared.dims.len()
-        && input
-            .dims
-            .iter()
-            .zip(&declared.dims)
-            .all(|(n, d)| d.is_none_or(|d| d == *n));
-    if !fits || count != input.values.len() {
-        return Err(PolicyError::DimensionMismatch {
-            what: "ONNX input (entries of the declared shape)",
-            expected: count,
-            found: input.values.len(),
-        });
+    let mismatch = |what, expected, found| PolicyError::DimensionMismatch {
+        what,
+        expected,
+        found,
+    };
+    if input.dims.len() != declared.dims.len() {
+        let (e, f) = (declared.dims.len(), input.dims.len());
+        return Err(mismatch("ONNX input rank (number of dimensions)", e, f));
+    }
+    for (&n, d) in input.dims.iter().zip(&declared.dims) {
+        if let Some(d) = *d
+            && d != n
+        {
+            return Err(mismatch(
+                "ONNX input dimension (e.g. observation_dim)",
+                d,
+                n,
+            ));
+        }
+    }
+    let count = entry_count(&input.dims, "ONNX input")?;
+    if count != input.values.len() {
+        let found = input.values.len();
+        return Err(mismatch(
+            "ONNX input entries (product of its dims)",
+            count,
+            found,
+        ));
     }
     Ok(())
 }
@@ -331,6 +346,11 @@ fn parse_tensor(bytes: &[u8]) -> Result<(String, OnnxTensor), PolicyError> {
         11 => 8,
         t => return Err(malformed(format!("tensor `{name}`: data type {t}"))),
     };
+    if raw.is_some_and(|b| b.len() % width != 0) {
+        return Err(malformed(format!(
+            "tensor `{name}`: raw_data is not a whole number of values"
+        )));
+    }
     let values = match raw {
         Some(b) if width == 4 => b
             .chunks_exact(4)

@@ -24,3 +24,4 @@ mod gradients;
 mod io;
 mod learning;
 mod onnx;
+mod onnx_files;
