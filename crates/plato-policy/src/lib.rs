@@ -94,6 +94,30 @@
 //! ([`covariance_from_precisions`]); before the first fit the covariance is
 //! the identity (or what [`GaussianMlp::set_covariance`] set).
 //!
+//! ## ONNX export
+//!
+//! [`GaussianMlp::to_onnx`] (or [`save_onnx`](GaussianMlp::save_onnx))
+//! writes the network as an ONNX model (IR version [`ONNX_IR_VERSION`] = 7,
+//! opset [`ONNX_OPSET`] = 13, encoded by the crate itself): input
+//! `observation` (`batch × observation_dim`, raw units, `batch` symbolic),
+//! outputs `mean` (`batch × NU`, what [`Policy::act`] returns as the mean
+//! for each row, raw control units) and `covariance` (`NU × NU`, the
+//! constant `Σ_θ`, also in the `metadata_props` as `plato.covariance`), in
+//! `double` ([`OnnxPrecision::F64`], within 1e-12 of `act`) or `float`.
+//! The graph is the function above: `Sub`/`Mul` whitening, one `Gemm` per
+//! layer with `Relu` or `Tanh`, `Mul`/`Add` back to raw units.
+//! [`OnnxModel`] parses such a file and evaluates it (in `f64`, for
+//! checks without an ONNX runtime). In Python:
+//!
+//! ```text
+//! import numpy as np, onnxruntime as ort
+//! session = ort.InferenceSession("policy.onnx", providers=["CPUExecutionProvider"])
+//! mean, covariance = session.run(["mean", "covariance"], {"observation": obs})  # obs: (batch, d) float64
+//! ```
+//!
+//! `docs/onnx.md` of the workspace lists the names, the metadata and what
+//! was checked against onnxruntime.
+//!
 //! ## Allocation and threads
 //!
 //! [`Policy::act`] and [`GaussianMlp::mean_jacobian`] take `&self` and use a

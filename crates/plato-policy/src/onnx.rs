@@ -12,8 +12,13 @@
 //! rad/s). The constant covariance `Σ_θ` ((rad/s)²) is the second output
 //! `covariance` (`NU × NU`, an `Identity` of an initializer) and is also
 //! in the model's `metadata_props` (`plato.covariance`, JSON, row-major),
-//! with the action and observation dimensions, the hidden widths and the
-//! activation.
+//! with the action and observation dimensions, the hidden widths, the
+//! activation and the element type.
+//!
+//! Why opset 13 and IR version 7: every operator used has had `double`
+//! support and its present semantics since opset 13 (ONNX 1.8, whose IR
+//! version is 7), so any runtime of the last years (onnxruntime 1.6 and
+//! later) loads the files, and nothing newer is needed.
 
 use std::path::Path;
 
@@ -35,8 +40,10 @@ pub enum OnnxPrecision {
     /// [`act`](crate::Policy::act) to rounding (about 1e-13 relative).
     #[default]
     F64,
-    /// `float` everywhere (parameters rounded to `f32`; the means agree to
-    /// about 1e-6 relative), for runtimes or accelerators without `double`.
+    /// `float` everywhere (parameters rounded to `f32`; evaluated in `f32`
+    /// the means agree to about 1e-7 relative, at most 2e-6 measured on
+    /// paper-scale policies, e.g. 7e-4 rad/s at 440 rad/s), for runtimes or
+    /// accelerators without `double`.
     F32,
 }
 
@@ -120,11 +127,13 @@ fn value_info(w: &mut Writer, field: u32, name: &str, elem: i64, dims: &[Option<
 }
 
 impl<const NU: usize> GaussianMlp<NU> {
-    /// The network as an ONNX model (see the [crate docs](crate) for
-    /// loading it in Python with onnxruntime): input `observation`
-    /// (`batch × observation_dim`), outputs `mean` (`batch × NU`, the
-    /// mean of [`act`](crate::Policy::act) for each row) and `covariance`
-    /// (`NU × NU`, constant), in `precision`.
+    /// The network as an ONNX model (IR [`ONNX_IR_VERSION`], opset
+    /// [`ONNX_OPSET`]; see the [crate docs](crate#onnx-export) for loading
+    /// it in Python with onnxruntime): input `observation`
+    /// (`batch × observation_dim`, `batch` symbolic), outputs `mean`
+    /// (`batch × NU`, the mean of [`act`](crate::Policy::act) for each row)
+    /// and `covariance` (`NU × NU`, constant), all of element type
+    /// `precision`. Read it back with [`OnnxModel::parse`](crate::OnnxModel::parse).
     pub fn to_onnx(&self, precision: OnnxPrecision) -> Vec<u8> {
         let mut g = Graph {
             nodes: Vec::new(),
