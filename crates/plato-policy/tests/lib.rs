@@ -23,3 +23,5 @@ mod finiteness;
 mod gradients;
 mod io;
 mod learning;
+mod onnx;
+mod onnx_files;
