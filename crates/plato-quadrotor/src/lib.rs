@@ -82,6 +82,8 @@ mod flight;
 mod geometry;
 mod observation;
 mod quadrotor_task;
+#[cfg(feature = "replay")]
+pub mod replay;
 mod trainer;
 
 pub use config::{

@@ -49,7 +49,7 @@ impl std::fmt::Debug for QuadrotorTask {
 }
 
 /// The observation kind with the sensor's own noise switched off.
-fn noiseless(kind: &ObservationKind) -> ObservationKind {
+pub(crate) fn noiseless(kind: &ObservationKind) -> ObservationKind {
     use plato_world::SensorConfig;
     match *kind {
         ObservationKind::Sensor(SensorConfig::Laser(mut c)) => {

@@ -8,5 +8,7 @@ mod instrumented;
 mod lambda;
 mod learning;
 mod observation;
+#[cfg(feature = "replay")]
+mod replay;
 mod strategies;
 mod switch;
