@@ -6,6 +6,8 @@
 //! cargo run --example experiment -- --claims results/forest_laser   # check the paper's claims
 //! cargo run --example experiment -- --lambda-rule results/tune_lambda_scan   # the paper's λ rule
 //! cargo run --example experiment -- --report results/forest_laser   # tables and plots again
+//! cargo run --example experiment -- --replay results/forest_laser --method 'plato(lambda=10)' \
+//!     --seed 0 --iteration 9 --out flight.mcap   # a flight as MCAP for Foxglove
 //! ```
 //!
 //! Also `--out DIR`, `--seeds N`, `--serial`, `--help` (see
@@ -38,6 +40,9 @@ fn main() -> ExitCode {
     }
     if let Some(dir) = &args.report {
         return plato::experiments::run_report_command(dir);
+    }
+    if let Ok(Some(request)) = args.replay_request() {
+        return plato::experiments::run_replay_command(&request);
     }
     let (experiment, what) = match (&args.config, &args.preset) {
         (Some(path), None) => (Experiment::from_file(path), path.display().to_string()),

@@ -198,10 +198,21 @@ pub struct ClaimsReport {
 
 /// One entry of `resolved.json` (the runner writes the arms there).
 #[derive(Deserialize)]
-struct StoredArm {
+pub(crate) struct StoredArm {
     label: String,
     method: Method,
     trainer: TrainerConfig,
+}
+
+impl StoredArm {
+    /// The arm.
+    pub(crate) fn into_arm(self) -> Arm {
+        Arm {
+            label: self.label,
+            method: self.method,
+            trainer: self.trainer,
+        }
+    }
 }
 
 /// The experiment's name and arms as stored in `dir`: from
@@ -236,14 +247,7 @@ pub fn load_arms(dir: &Path) -> Result<(String, Vec<Arm>, PathBuf), ExperimentEr
             source_name: json_path.display().to_string(),
             message: e.to_string(),
         })?;
-    let arms = stored
-        .into_iter()
-        .map(|s| Arm {
-            label: s.label,
-            method: s.method,
-            trainer: s.trainer,
-        })
-        .collect();
+    let arms = stored.into_iter().map(StoredArm::into_arm).collect();
     let name = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

@@ -1,7 +1,8 @@
 //! A minimal command line for the examples (no external parser):
 //! `--paper`, `--out DIR`, `--seeds N`, `--first-seed K`, `--resume`,
 //! `--serial`, `--shard K/N`, `--merge`, `--help`, and for the generic
-//! `experiment` example `--config FILE` / `--preset NAME` / `--claims DIR`.
+//! `experiment` example `--config FILE` / `--preset NAME` / `--claims DIR`
+//! / `--replay DIR --method NAME --seed S --iteration I [--flight F]`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -10,6 +11,7 @@ use crate::config::{Experiment, SeedSpec};
 use crate::error::ExperimentError;
 use crate::merge::merge;
 use crate::presets::{Scale, preset};
+use crate::replay::ReplayRequest;
 use crate::report::write_report;
 use crate::run_report::RunReport;
 use crate::runner::{RunOptions, run};
@@ -45,6 +47,12 @@ options:
                prints each comparison (BETTER/LEVEL/WORSE/INCONCLUSIVE, 10 % margin) and
                whether the claim holds (PASS/FAIL/INCONCLUSIVE/N/A) with 95 % intervals,
                writes D/claims.md
+  --replay D --method NAME --seed S --iteration I [--flight F] [--out FILE.mcap]
+               re-fly evaluation flight F (default 0) of the saved policy of method NAME
+               (its label in the records, e.g. plato(lambda=100)), seed S, iteration I (the
+               final one: only final policies are saved) of the run in folder D, and write
+               it as an MCAP recording for Foxglove (default
+               D/replays/<label>-seed<S>-iteration<I>-flight<F>.mcap; see docs/replay.md)
   --help       print this text";
 
 /// Parsed command-line options.
@@ -81,6 +89,17 @@ pub struct CliArgs {
     pub shard: Option<Shard>,
     /// `--merge`: merge finished shards.
     pub merge: bool,
+    /// `--replay DIR`: write a flight of the run in `DIR` as MCAP (see
+    /// [`replay_request`](Self::replay_request)).
+    pub replay: Option<PathBuf>,
+    /// `--method NAME` (with `--replay`): the method's label.
+    pub method: Option<String>,
+    /// `--seed S` (with `--replay`): the run's seed.
+    pub seed: Option<u64>,
+    /// `--iteration I` (with `--replay`): the policy's iteration.
+    pub iteration: Option<usize>,
+    /// `--flight F` (with `--replay`): the evaluation flight (default 0).
+    pub flight: Option<usize>,
 }
 
 impl CliArgs {
@@ -124,6 +143,10 @@ impl CliArgs {
                     out.lambda_rule = Some(PathBuf::from(value("--lambda-rule")?));
                 }
                 "--merge" => out.merge = true,
+                "--replay" | "--method" | "--seed" | "--iteration" | "--flight" => {
+                    let v = value(&flag)?;
+                    out.set_replay_flag(&flag, v)?;
+                }
                 "--shard" => out.shard = Some(Shard::parse(&value("--shard")?)?),
                 "--first-seed" => {
                     let v = value("--first-seed")?;
@@ -154,12 +177,74 @@ impl CliArgs {
                 }
             }
         }
+        out.replay_request()?;
         if out.merge && (out.shard.is_some() || out.resume) {
             return Err(ExperimentError::Usage(format!(
                 "--merge combines finished shards: it takes no --shard or --resume\n{USAGE}"
             )));
         }
         Ok(out)
+    }
+
+    /// Sets one of the flags of `--replay` to `v`.
+    fn set_replay_flag(&mut self, flag: &str, v: String) -> Result<(), ExperimentError> {
+        let number = |v: &str| -> Result<u64, ExperimentError> {
+            v.parse().map_err(|_| {
+                ExperimentError::Usage(format!(
+                    "{flag} {v}: expected a non-negative integer\n{USAGE}"
+                ))
+            })
+        };
+        let index = |v: &str| -> Result<usize, ExperimentError> {
+            usize::try_from(number(v)?)
+                .map_err(|_| ExperimentError::Usage(format!("{flag} {v}: too large\n{USAGE}")))
+        };
+        match flag {
+            "--replay" => self.replay = Some(PathBuf::from(v)),
+            "--method" => self.method = Some(v),
+            "--seed" => self.seed = Some(number(&v)?),
+            "--iteration" => self.iteration = Some(index(&v)?),
+            _ => self.flight = Some(index(&v)?),
+        }
+        Ok(())
+    }
+
+    /// The flight to replay with `--replay DIR`: `None` without it; `--out`
+    /// is then the MCAP file.
+    ///
+    /// # Errors
+    /// [`ExperimentError::Usage`] if `--replay` lacks `--method`, `--seed`
+    /// or `--iteration`, or if one of those (or `--flight`) is given
+    /// without `--replay`.
+    pub fn replay_request(&self) -> Result<Option<ReplayRequest>, ExperimentError> {
+        let Some(dir) = &self.replay else {
+            if self.method.is_some()
+                || self.seed.is_some()
+                || self.iteration.is_some()
+                || self.flight.is_some()
+            {
+                return Err(ExperimentError::Usage(format!(
+                    "--method, --seed, --iteration and --flight go with --replay DIR\n{USAGE}"
+                )));
+            }
+            return Ok(None);
+        };
+        let (Some(method), Some(seed), Some(iteration)) =
+            (self.method.clone(), self.seed, self.iteration)
+        else {
+            return Err(ExperimentError::Usage(format!(
+                "--replay {} needs --method NAME, --seed S and --iteration I\n{USAGE}",
+                dir.display()
+            )));
+        };
+        Ok(Some(ReplayRequest {
+            dir: dir.clone(),
+            method,
+            seed,
+            iteration,
+            flight: self.flight.unwrap_or(0),
+            out: self.out.clone(),
+        }))
     }
 
     /// Parses `std::env::args()` (skipping the program name).
@@ -180,6 +265,7 @@ impl CliArgs {
     }
 
     /// Applies `--seeds`, `--first-seed` and `--out` to `experiment`.
+    /// (`--replay` reads a finished run: handle it first.)
     /// With `--first-seed K` and no `--out`, the output folder is the
     /// default one with `_seeds<K>` appended (`results/forest_camera_seeds1000`).
     ///
@@ -194,11 +280,12 @@ impl CliArgs {
             .as_ref()
             .or(self.lambda_rule.as_ref())
             .or(self.report.as_ref())
+            .or(self.replay.as_ref())
         {
             return Err(ExperimentError::Usage(format!(
-                "--claims / --lambda-rule / --report {}: read a finished run without \
-                 training; use `cargo run --example experiment -- --claims DIR` (or \
-                 --lambda-rule DIR, --report DIR)",
+                "--claims / --lambda-rule / --report / --replay {}: read a finished run \
+                 without training; use `cargo run --example experiment -- --claims DIR` \
+                 (or --lambda-rule DIR, --report DIR, --replay DIR ...)",
                 dir.display()
             )));
         }
@@ -285,6 +372,9 @@ pub fn run_preset_example(name: &str) -> ExitCode {
     }
     if let Some(dir) = &args.report {
         return crate::report::run_report_command(dir);
+    }
+    if let Ok(Some(request)) = args.replay_request() {
+        return crate::replay::run_replay_command(&request);
     }
     if args.config.is_some() || args.preset.is_some() {
         eprintln!("--config and --preset are for the `experiment` example\n{USAGE}");

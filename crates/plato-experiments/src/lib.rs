@@ -150,6 +150,7 @@ mod plots;
 mod presets;
 mod progress;
 mod records;
+mod replay;
 mod report;
 mod run_report;
 mod runner;
@@ -189,6 +190,7 @@ pub use records::{
     CSV_FILE, JSONL_FILE, ReadRecords, RecordFiles, RecordKey, RecordWriter, csv_header, csv_line,
     json_line, non_finite_text, parse_json_line, read_jsonl, read_run_folder, write_records,
 };
+pub use replay::{ReplayReport, ReplayRequest, run_replay_command, write_replay};
 pub use report::{
     FLIGHT_SVG, LEVEL, Report, SUMMARY_FILE, rewrite_report, run_report_command, write_report,
 };

@@ -9,6 +9,7 @@ mod lambda_rule;
 mod lock;
 mod presets;
 mod records;
+mod replay;
 mod report;
 mod runner;
 mod shard;
