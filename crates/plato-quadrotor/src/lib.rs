@@ -16,6 +16,10 @@
 //! [`trace_evaluation_flight`]). The methods, the training loop and the
 //! records are plato-algos'; experiment files and plots plato-experiments'.
 //!
+//! Optional feature `replay`: the module `replay` records an evaluation
+//! flight (pose, obstacles, laser or camera, the learner's and the MPC
+//! expert's rotor speeds) as an MCAP file for Foxglove.
+//!
 //! ## Choices the paper leaves open (defaults)
 //!
 //! * **Cost** ([`TaskCostConfig`]): the paper's weights, orientation as
