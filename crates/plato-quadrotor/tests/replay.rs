@@ -296,6 +296,13 @@ fn a_short_laser_flight_reads_back_with_its_states_actions_and_world() {
     assert_eq!(decoded, [q.i, q.j, q.k, q.w]);
     assert_eq!(m["timestamp"]["nsec"], tf[k].log_time % 1_000_000_000);
 
+    check_actions(&actions, &expert, &laser, k);
+    check_world_and_outcome(&parsed, &r, &tf, &actions);
+}
+
+/// Step `k`'s actions: four finite rotor speeds each, the expert's gap is
+/// their distance; a full laser scan.
+fn check_actions(actions: &[&Message], expert: &[&Message], laser: &[&Message], k: usize) {
     // Actions: four finite rotor speeds; the expert's gap is their distance.
     let rotor = |m: &Message| -> Vec<f64> {
         let a = m.data["rotor_speeds_rad_s"].as_array().expect("array");
@@ -313,7 +320,11 @@ fn a_short_laser_flight_reads_back_with_its_states_actions_and_world() {
     let stored = expert[k].data["gap_to_learner_rad_s"].as_f64().unwrap();
     assert!((gap - stored).abs() < 1e-9);
     assert_eq!(laser[k].data["ranges"].as_array().unwrap().len(), 30);
+}
 
+/// The world (trees near the flight, once), the outcome at the end, the
+/// metadata and the listed message counts.
+fn check_world_and_outcome(parsed: &Parsed, r: &Replay, tf: &[&Message], actions: &[&Message]) {
     // The world: trees near the flight, once; the outcome at the end.
     assert!(r.obstacles > 0);
     let obstacles = topic(&parsed, replay::TOPIC_OBSTACLES, false);
