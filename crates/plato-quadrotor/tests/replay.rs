@@ -327,7 +327,7 @@ fn check_actions(actions: &[&Message], expert: &[&Message], laser: &[&Message], 
 fn check_world_and_outcome(parsed: &Parsed, r: &Replay, tf: &[&Message], actions: &[&Message]) {
     // The world: trees near the flight, once; the outcome at the end.
     assert!(r.obstacles > 0);
-    let obstacles = topic(&parsed, replay::TOPIC_OBSTACLES, false);
+    let obstacles = topic(parsed, replay::TOPIC_OBSTACLES, false);
     assert_eq!(obstacles.len(), 1);
     let cylinders: usize = obstacles[0].data["entities"]
         .as_array()
@@ -336,7 +336,7 @@ fn check_world_and_outcome(parsed: &Parsed, r: &Replay, tf: &[&Message], actions
         .map(|e| e["cylinders"].as_array().unwrap().len())
         .sum();
     assert_eq!(cylinders, r.obstacles);
-    let outcome = topic(&parsed, replay::TOPIC_OUTCOME, false);
+    let outcome = topic(parsed, replay::TOPIC_OUTCOME, false);
     assert_eq!(outcome[0].data["steps"], r.steps);
     assert_eq!(
         outcome[0].log_time,
