@@ -513,7 +513,7 @@ impl Quadrotor {
 
     /// `(q', v', ω')` at reduced stage state `z` and its Jacobian with respect
     /// to `z` and `u` (see [`Wrench`] for the sparse wrench used here).
-    #[inline]
+    #[inline(always)]
     fn reduced_derivative_jac(&self, wr: &Wrench, z: &Reduced, jac: &mut StageJacobian) -> Reduced {
         let p = &self.params;
         let q = z.fixed_rows::<4>(0).into_owned();

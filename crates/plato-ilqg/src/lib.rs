@@ -198,6 +198,7 @@ mod error;
 mod mpc;
 mod prior;
 mod problem;
+mod products;
 mod solution;
 mod solver;
 mod stats;

@@ -92,6 +92,44 @@ pub(super) fn stage_row(j: &StageJacobian, s: &Sens, r: usize) -> [f64; NDIR] {
     k
 }
 
+/// Stage 1: the stage-2 input sensitivities `S₀ + c K₁`, using the
+/// structure of `S₀` (rotation rows `½ Ξ(q)` in the `dθ` columns, identity
+/// blocks for `dv` and `dω`, nothing in `du`): `K₁ = [A_q ½Ξ | A_v | A_ω |
+/// B]`, about a tenth of the products of the general [`stage_next`]. The
+/// sums run in the same order, so the result is the same to the bit (the
+/// skipped terms are products with zero, which leave the partial sums
+/// unchanged).
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+pub(super) fn stage_first(j: &StageJacobian, s0: &Sens, c: f64) -> Sens {
+    let mut next = *s0;
+    for r in 0..10 {
+        let a = &j.a[r];
+        let mut k = [0.0; NDIR];
+        for t in 0..3 {
+            let mut v = 0.0;
+            for col in 0..4 {
+                v += a[col] * s0[col][t];
+            }
+            k[t] = v;
+        }
+        // `0.0 + x`, not `x`: the general sum starts from zero (and so
+        // turns a −0 into +0).
+        for t in 3..9 {
+            k[t] = 0.0 + a[t + 1];
+        }
+        if r >= 4 {
+            for i in 0..4 {
+                k[9 + i] = 0.0 + j.b[r - 4][i];
+            }
+        }
+        for t in 0..NDIR {
+            next[r][t] += c * k[t];
+        }
+    }
+    next
+}
+
 /// Stages 1 to 3: the next stage's input sensitivities `S₀ + c K`.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]

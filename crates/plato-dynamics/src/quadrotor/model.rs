@@ -32,6 +32,79 @@ impl Dynamics<13, 12, 4> for Quadrotor {
         fx: &mut SMatrix<f64, 12, 12>,
         fu: &mut SMatrix<f64, 12, 4>,
     ) -> State {
+        // Compiled for AVX2 too, and run that way where the CPU has it. The
+        // kernel has no fused multiply-adds and no reassociated sums, so the
+        // result is the same to the bit on every path.
+        pulp::Arch::new().dispatch(JacobianStep {
+            quad: self,
+            x,
+            u,
+            fx,
+            fu,
+        })
+    }
+
+    fn integrate(&self, x: &State, dx: &Tangent) -> State {
+        let mut out = *x;
+        for (s, t) in [
+            (index::POSITION, index::TANGENT_POSITION),
+            (index::VELOCITY, index::TANGENT_VELOCITY),
+            (index::ANGULAR_VELOCITY, index::TANGENT_ANGULAR_VELOCITY),
+        ] {
+            for i in 0..3 {
+                out[s + i] += dx[t + i];
+            }
+        }
+        let dtheta = dx.fixed_rows::<3>(index::TANGENT_ROTATION).into_owned();
+        let q = so3::mul(&orientation_wxyz(x), &so3::exp_rotation(&dtheta));
+        let q = so3::normalize(&q).unwrap_or(q);
+        out.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&q);
+        out
+    }
+
+    fn difference(&self, x0: &State, x1: &State) -> Tangent {
+        let mut d = Tangent::zeros();
+        for (s, t) in [
+            (index::POSITION, index::TANGENT_POSITION),
+            (index::VELOCITY, index::TANGENT_VELOCITY),
+            (index::ANGULAR_VELOCITY, index::TANGENT_ANGULAR_VELOCITY),
+        ] {
+            for i in 0..3 {
+                d[t + i] = x1[s + i] - x0[s + i];
+            }
+        }
+        let dq = so3::mul(&so3::conj(&orientation_wxyz(x0)), &orientation_wxyz(x1));
+        let dq = so3::normalize(&dq).unwrap_or(dq);
+        d.fixed_rows_mut::<3>(index::TANGENT_ROTATION)
+            .copy_from(&so3::log_rotation(&dq));
+        d
+    }
+
+    fn control_lower(&self) -> Control {
+        Control::repeat(self.params.motor_speed_min)
+    }
+
+    fn control_upper(&self) -> Control {
+        Control::repeat(self.params.motor_speed_max)
+    }
+
+    fn nominal_control(&self) -> Control {
+        self.hover_control()
+    }
+}
+
+impl Quadrotor {
+    /// [`Dynamics::step_with_jacobians`]: the RK4 step and its exact tangent
+    /// Jacobians (see the module docs). Always inlined, so that it is
+    /// compiled inside each instruction set's dispatch target.
+    #[inline(always)]
+    fn step_with_jacobians_kernel(
+        &self,
+        x: &State,
+        u: &Control,
+        fx: &mut SMatrix<f64, 12, 12>,
+        fu: &mut SMatrix<f64, 12, 4>,
+    ) -> State {
         let x0 = self.sanitize(x);
         let wr = self.wrench(&self.clamp_control(u));
         let h = self.params.dt;
@@ -56,7 +129,7 @@ impl Dynamics<13, 12, 4> for Quadrotor {
             b: [[0.0; 4]; 6],
         };
         let k1 = self.reduced_derivative_jac(&wr, &z0, &mut jac);
-        let s2 = stage_next(&jac, &s0, &s0, 0.5 * h);
+        let s2 = stage_first(&jac, &s0, 0.5 * h);
         let z2 = lin(&z0, 0.5 * h, &k1);
         let k2 = self.reduced_derivative_jac(&wr, &z2, &mut jac);
         let s3 = stage_next(&jac, &s2, &s0, 0.5 * h);
@@ -115,52 +188,25 @@ impl Dynamics<13, 12, 4> for Quadrotor {
         }
         out
     }
+}
 
-    fn integrate(&self, x: &State, dx: &Tangent) -> State {
-        let mut out = *x;
-        for (s, t) in [
-            (index::POSITION, index::TANGENT_POSITION),
-            (index::VELOCITY, index::TANGENT_VELOCITY),
-            (index::ANGULAR_VELOCITY, index::TANGENT_ANGULAR_VELOCITY),
-        ] {
-            for i in 0..3 {
-                out[s + i] += dx[t + i];
-            }
-        }
-        let dtheta = dx.fixed_rows::<3>(index::TANGENT_ROTATION).into_owned();
-        let q = so3::mul(&orientation_wxyz(x), &so3::exp_rotation(&dtheta));
-        let q = so3::normalize(&q).unwrap_or(q);
-        out.fixed_rows_mut::<4>(index::ORIENTATION).copy_from(&q);
-        out
-    }
+/// The arguments of [`Dynamics::step_with_jacobians`], for the instruction-set
+/// dispatch (its body must be inlined into each target, which a closure's is
+/// not).
+struct JacobianStep<'a> {
+    quad: &'a Quadrotor,
+    x: &'a State,
+    u: &'a Control,
+    fx: &'a mut SMatrix<f64, 12, 12>,
+    fu: &'a mut SMatrix<f64, 12, 4>,
+}
 
-    fn difference(&self, x0: &State, x1: &State) -> Tangent {
-        let mut d = Tangent::zeros();
-        for (s, t) in [
-            (index::POSITION, index::TANGENT_POSITION),
-            (index::VELOCITY, index::TANGENT_VELOCITY),
-            (index::ANGULAR_VELOCITY, index::TANGENT_ANGULAR_VELOCITY),
-        ] {
-            for i in 0..3 {
-                d[t + i] = x1[s + i] - x0[s + i];
-            }
-        }
-        let dq = so3::mul(&so3::conj(&orientation_wxyz(x0)), &orientation_wxyz(x1));
-        let dq = so3::normalize(&dq).unwrap_or(dq);
-        d.fixed_rows_mut::<3>(index::TANGENT_ROTATION)
-            .copy_from(&so3::log_rotation(&dq));
-        d
-    }
+impl pulp::WithSimd for JacobianStep<'_> {
+    type Output = State;
 
-    fn control_lower(&self) -> Control {
-        Control::repeat(self.params.motor_speed_min)
-    }
-
-    fn control_upper(&self) -> Control {
-        Control::repeat(self.params.motor_speed_max)
-    }
-
-    fn nominal_control(&self) -> Control {
-        self.hover_control()
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> State {
+        self.quad
+            .step_with_jacobians_kernel(self.x, self.u, self.fx, self.fu)
     }
 }
