@@ -111,18 +111,7 @@ impl Quadrotor {
         let z0 = x0.fixed_rows::<10>(index::ORIENTATION).into_owned();
         let q0 = orientation_wxyz(&x0);
 
-        // Initial sensitivities to [dθ, dv, dω, du]: dq = ½ Ξ(q) dθ.
-        let mut s0: Sens = [[0.0; NDIR]; 10];
-        let xi0 = so3::xi(&q0);
-        for (i, row) in s0.iter_mut().enumerate().take(4) {
-            for j in 0..3 {
-                row[j] = 0.5 * xi0[(i, j)];
-            }
-        }
-        for i in 0..3 {
-            s0[4 + i][3 + i] = 1.0;
-            s0[7 + i][6 + i] = 1.0;
-        }
+        let s0 = initial_sensitivities(&q0);
 
         let mut jac = StageJacobian {
             a: [[0.0; 10]; 10],
@@ -165,28 +154,55 @@ impl Quadrotor {
             }
         }
 
-        // Assemble: tangent rows/columns [dp, dθ, dv, dω]; sensitivity
-        // columns [dθ, dv, dω, du] map to fx columns 3..12 and fu.
-        // Nothing depends on p except p₊ itself: the first three columns are
-        // [I; 0]. The other entries are all written below.
-        for c in 0..3 {
-            for i in 0..12 {
-                fx[(i, c)] = if i == c { 1.0 } else { 0.0 };
-            }
-        }
         let rows: [&[f64; NDIR]; 12] = [
             &sp[0], &sp[1], &sp[2], &sq[0], &sq[1], &sq[2], &s_end[4], &s_end[5], &s_end[6],
             &s_end[7], &s_end[8], &s_end[9],
         ];
-        for (i, row) in rows.iter().enumerate() {
-            for c in 0..9 {
-                fx[(i, 3 + c)] = row[c];
-            }
-            for c in 0..4 {
-                fu[(i, c)] = row[9 + c];
-            }
-        }
+        assemble(&rows, fx, fu);
         out
+    }
+}
+
+/// Initial sensitivities of the reduced state `(q, v, ω)` to `[dθ, dv, dω,
+/// du]`: `dq = ½ Ξ(q) dθ`, identity blocks for `dv` and `dω`.
+#[inline(always)]
+fn initial_sensitivities(q0: &nalgebra::Vector4<f64>) -> Sens {
+    let mut s0: Sens = [[0.0; NDIR]; 10];
+    let xi0 = so3::xi(q0);
+    for (i, row) in s0.iter_mut().enumerate().take(4) {
+        for j in 0..3 {
+            row[j] = 0.5 * xi0[(i, j)];
+        }
+    }
+    for i in 0..3 {
+        s0[4 + i][3 + i] = 1.0;
+        s0[7 + i][6 + i] = 1.0;
+    }
+    s0
+}
+
+/// Writes `fx` and `fu` from the output sensitivity rows (tangent rows
+/// `[dp, dθ, dv, dω]`); the sensitivity columns `[dθ, dv, dω, du]` map to
+/// `fx` columns 3..12 and `fu`. Nothing depends on p except p₊ itself: the
+/// first three columns of `fx` are `[I; 0]`.
+#[inline(always)]
+fn assemble(
+    rows: &[&[f64; NDIR]; 12],
+    fx: &mut SMatrix<f64, 12, 12>,
+    fu: &mut SMatrix<f64, 12, 4>,
+) {
+    for c in 0..3 {
+        for i in 0..12 {
+            fx[(i, c)] = if i == c { 1.0 } else { 0.0 };
+        }
+    }
+    for (i, row) in rows.iter().enumerate() {
+        for c in 0..9 {
+            fx[(i, 3 + c)] = row[c];
+        }
+        for c in 0..4 {
+            fu[(i, c)] = row[9 + c];
+        }
     }
 }
 
