@@ -99,7 +99,9 @@ mod jacobian;
 mod model;
 mod params;
 
-use nalgebra::{Matrix3x4, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3, Vector4};
+use nalgebra::{
+    Matrix3, Matrix3x4, Quaternion, SMatrix, SVector, UnitQuaternion, Vector3, Vector4,
+};
 
 use jacobian::*;
 pub use params::QuadrotorParams;
@@ -515,7 +517,6 @@ impl Quadrotor {
     /// to `z` and `u` (see [`Wrench`] for the sparse wrench used here).
     #[inline(always)]
     fn reduced_derivative_jac(&self, wr: &Wrench, z: &Reduced, jac: &mut StageJacobian) -> Reduced {
-        let p = &self.params;
         let q = z.fixed_rows::<4>(0).into_owned();
         let v = z.fixed_rows::<3>(4).into_owned();
         let w = z.fixed_rows::<3>(7).into_owned();
@@ -526,33 +527,57 @@ impl Quadrotor {
         let vby = c1.dot(&v);
         let (f, m) = wr.eval(vbx, vby, w.z);
         let rf = r * f;
-        let dv = Vector3::new(0.0, 0.0, -p.gravity) + self.inv_mass * rf;
+        let dv = Vector3::new(0.0, 0.0, -self.params.gravity) + self.inv_mass * rf;
         let jw = self.inertia.component_mul(&w);
         let dw = self.inv_inertia.component_mul(&(m - w.cross(&jw)));
         let xi = so3::xi(&q);
         let dq = 0.5 * (xi * w);
-        let a = &mut jac.a;
-        let im = self.inv_mass;
-        let ji = &self.inv_inertia;
+        let stage = StagePoint {
+            q,
+            v,
+            w,
+            r,
+            c0,
+            c1,
+            vbx,
+            vby,
+            f,
+            jw,
+        };
 
         // q' = ½ Ω(ω) q = ½ Ξ(q) ω (the v columns stay zero).
         let om = so3::omega_right(&w);
         for i in 0..4 {
             for j in 0..4 {
-                a[i][j] = 0.5 * om[(i, j)];
+                jac.a[i][j] = 0.5 * om[(i, j)];
             }
             for j in 0..3 {
-                a[i][7 + j] = 0.5 * xi[(i, j)];
+                jac.a[i][7 + j] = 0.5 * xi[(i, j)];
             }
         }
+        self.air_velocity_rows(wr, &stage, &mut jac.a);
+        self.rate_rows_in_rate(wr, &stage, &mut jac.a);
+        self.control_columns(wr, &stage, &mut jac.b);
 
+        let mut k = Reduced::zeros();
+        k.fixed_rows_mut::<4>(0).copy_from(&dq);
+        k.fixed_rows_mut::<3>(4).copy_from(&dv);
+        k.fixed_rows_mut::<3>(7).copy_from(&dw);
+        k
+    }
+
+    /// The v' rows in (q, v, ω) and the ω' rows in (q, v), all through the
+    /// body air velocity (part of [`reduced_derivative_jac`](Self::reduced_derivative_jac)).
+    #[inline(always)]
+    fn air_velocity_rows(&self, wr: &Wrench, s: &StagePoint, a: &mut [[f64; 10]; 10]) {
+        let (im, ji) = (self.inv_mass, &self.inv_inertia);
+        let (c0, c1) = (&s.c0, &s.c1);
         // ∂(v_bx, v_by)/∂q: the first two rows of ∂(Rᵀ v)/∂q.
-        let wq = so3::d_rotate_transpose_dq(&q, &v);
+        let wq = so3::d_rotate_transpose_dq(&s.q, &s.v);
         // ∂(R F)/∂q at fixed F.
-        let drf = so3::d_rotate_dq(&q, &f);
+        let drf = so3::d_rotate_dq(&s.q, &s.f);
         let (alpha, beta) = (wr.alpha, wr.beta);
         let [cdx, cdy] = wr.cd_rho;
-        let [msx, msy] = wr.mu_rho_s;
         // ∂M/∂(v_bx, v_by), rows x, y, z.
         let dm_dvb = [[-beta, 0.0], [0.0, -beta], [cdy, -cdx]];
         // R ∂F/∂ω_z.
@@ -578,47 +603,51 @@ impl Quadrotor {
                 a[7 + i][4 + j] = ji[i] * (d0 * c0[j] + d1 * c1[j]);
             }
         }
-        // ω' rows in ω: ∂M/∂ω (ω_z column only) − ([ω]× J − [Jω]×).
-        let (sw, sjw) = (so3::skew(&w), so3::skew(&jw));
+    }
+
+    /// The ω' rows in ω: ∂M/∂ω (ω_z column only) − ([ω]× J − [Jω]×).
+    #[inline(always)]
+    fn rate_rows_in_rate(&self, wr: &Wrench, s: &StagePoint, a: &mut [[f64; 10]; 10]) {
+        let [msx, msy] = wr.mu_rho_s;
+        let (sw, sjw) = (so3::skew(&s.w), so3::skew(&s.jw));
         let dm_dwz = [msy, -msx, -wr.k_zz];
         for i in 0..3 {
             for j in 0..3 {
                 let dm = if j == 2 { dm_dwz[i] } else { 0.0 };
                 let gyro = sw[(i, j)] * self.inertia[j] - sjw[(i, j)];
-                a[7 + i][7 + j] = ji[i] * (dm - gyro);
+                a[7 + i][7 + j] = self.inv_inertia[i] * (dm - gyro);
             }
         }
+    }
 
-        // Control columns.
+    /// The control columns of v' and ω' (rotor speeds).
+    #[inline(always)]
+    fn control_columns(&self, wr: &Wrench, s: &StagePoint, b: &mut [[f64; 4]; 6]) {
+        let p = &self.params;
         let (cd, mu, km, kf) = (
             p.rotor_drag_coefficient,
             p.rolling_moment_coefficient,
             p.moment_constant,
             p.thrust_coefficient,
         );
-        for (i, (ri, &s)) in self.rotors.iter().zip(&ROTOR_SPIN).enumerate() {
+        let (im, ji, w) = (self.inv_mass, &self.inv_inertia, &s.w);
+        for (i, (ri, &spin)) in self.rotors.iter().zip(&ROTOR_SPIN).enumerate() {
             // In-plane air velocity at the rotor: v_b + ω × rᵢ, projected.
-            let pax = vbx - w.z * ri.y;
-            let pay = vby + w.z * ri.x;
+            let pax = s.vbx - w.z * ri.y;
+            let pay = s.vby + w.z * ri.x;
             let t2 = 2.0 * kf * wr.u[i];
             let df = Vector3::new(-cd * pax, -cd * pay, t2);
             let dm = Vector3::new(
-                t2 * ri.y - mu * s * pax,
-                -t2 * ri.x - mu * s * pay,
-                -t2 * s * km - cd * (ri.x * pay - ri.y * pax),
+                t2 * ri.y - mu * spin * pax,
+                -t2 * ri.x - mu * spin * pay,
+                -t2 * spin * km - cd * (ri.x * pay - ri.y * pax),
             );
-            let rdf = r * df;
+            let rdf = s.r * df;
             for k in 0..3 {
-                jac.b[k][i] = im * rdf[k];
-                jac.b[3 + k][i] = ji[k] * dm[k];
+                b[k][i] = im * rdf[k];
+                b[3 + k][i] = ji[k] * dm[k];
             }
         }
-
-        let mut k = Reduced::zeros();
-        k.fixed_rows_mut::<4>(0).copy_from(&dq);
-        k.fixed_rows_mut::<3>(4).copy_from(&dv);
-        k.fixed_rows_mut::<3>(7).copy_from(&dw);
-        k
     }
 
     /// Renormalise the quaternion of an RK4 result; returns the state and the
@@ -640,4 +669,21 @@ impl Quadrotor {
             None
         }
     }
+}
+
+/// The kinematic quantities of one RK4 stage that the Jacobian's parts
+/// share: quaternion, world velocity (m/s), body rates (rad/s), rotation
+/// and its first two columns, the body air velocity's x and y (m/s), the
+/// body force (N) and `J ω`.
+struct StagePoint {
+    q: Vector4<f64>,
+    v: Vector3<f64>,
+    w: Vector3<f64>,
+    r: Matrix3<f64>,
+    c0: Vector3<f64>,
+    c1: Vector3<f64>,
+    vbx: f64,
+    vby: f64,
+    f: Vector3<f64>,
+    jw: Vector3<f64>,
 }

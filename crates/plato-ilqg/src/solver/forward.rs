@@ -2,6 +2,7 @@
 //! along a plan of [`Ilqg`]: a child module of
 //! `solver`, so it works on the solver's private buffers directly.
 
+use nalgebra::SVector;
 use plato_dynamics::Dynamics;
 
 use super::{Ilqg, Pin};
@@ -45,53 +46,14 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
         let mut on_nominal = alpha == 0.0;
         for t in 0..self.horizon {
             let x = self.t_states[t];
-            let mut u = self.sol.controls[t];
-            if alpha != 0.0 {
-                u += self.sol.feedforward[t] * alpha;
-            }
-            // On the nominal state the feedback term is exactly zero (skip
-            // `difference`, whose round-off could break the reuse below).
-            // At knot 0 of a warm start the measured `x0` generally differs
-            // from the shifted plan's first state: feedback applies there too.
-            let same_state = x == self.sol.states[t];
-            if !same_state {
-                let dx = dynamics.difference(&self.sol.states[t], &x);
-                u += self.sol.gains[t] * dx;
-            }
-            let raw = u;
-            let u = u.sup(&lower).inf(&upper);
-            if alpha != 0.0 {
-                // `ū + α k` lies in the box for `α <= 1`: a clamp here is the
-                // feedback's (or rounding's, on a dimension without feedback).
-                let hits = &mut self.t_feedback_clamped[t];
-                for i in 0..NU {
-                    hits[i] = if self.sol.clamped[t][i] || raw[i] == u[i] {
-                        Pin::Free
-                    } else if raw[i] < u[i] {
-                        Pin::Lower
-                    } else {
-                        Pin::Upper
-                    };
-                }
-            }
+            let (u, same_state) = self.trial_control(dynamics, t, alpha, &lower, &upper);
             self.t_controls[t] = u;
             on_nominal = on_nominal && same_state && self.jac_valid[t] && u == self.sol.controls[t];
             let (l, p, next) = if fused {
-                let next = if on_nominal {
-                    self.t_fx[t] = self.fx[t];
-                    self.t_fu[t] = self.fu[t];
-                    self.sol.states[t + 1]
-                } else {
+                if !on_nominal {
                     jacobians += 1;
-                    dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t])
-                };
-                let e = &mut self.t_exp[t];
-                let l = cost.stage_expansion(t, &x, &u, e);
-                let p = match prior.term(t) {
-                    Some(term) => prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e),
-                    None => 0.0,
-                };
-                (l, p, next)
+                }
+                self.fused_knot(problem, t, on_nominal)
             } else {
                 let next = if on_nominal {
                     self.sol.states[t + 1]
@@ -128,6 +90,93 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
             return (f64::INFINITY, Some(self.horizon));
         }
         (total, None)
+    }
+
+    /// The trial control of knot `t` at the trial state `t_states[t]`:
+    /// `clamp(ū_t + α k_t + K_t (x_t ⊖ x̄_t))`, recording for `α ≠ 0` which
+    /// bound a clamp of the feedback hit; also whether the trial state is
+    /// the nominal one bit for bit.
+    #[inline(always)]
+    fn trial_control<D>(
+        &mut self,
+        dynamics: &D,
+        t: usize,
+        alpha: f64,
+        lower: &SVector<f64, NU>,
+        upper: &SVector<f64, NU>,
+    ) -> (SVector<f64, NU>, bool)
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+    {
+        let x = self.t_states[t];
+        let mut u = self.sol.controls[t];
+        if alpha != 0.0 {
+            u += self.sol.feedforward[t] * alpha;
+        }
+        // On the nominal state the feedback term is exactly zero (skip
+        // `difference`, whose round-off could break the reuse in `forward`).
+        // At knot 0 of a warm start the measured `x0` generally differs
+        // from the shifted plan's first state: feedback applies there too.
+        let same_state = x == self.sol.states[t];
+        if !same_state {
+            let dx = dynamics.difference(&self.sol.states[t], &x);
+            u += self.sol.gains[t] * dx;
+        }
+        let raw = u;
+        let u = u.sup(lower).inf(upper);
+        if alpha != 0.0 {
+            // `ū + α k` lies in the box for `α <= 1`: a clamp here is the
+            // feedback's (or rounding's, on a dimension without feedback).
+            let hits = &mut self.t_feedback_clamped[t];
+            for i in 0..NU {
+                hits[i] = if self.sol.clamped[t][i] || raw[i] == u[i] {
+                    Pin::Free
+                } else if raw[i] < u[i] {
+                    Pin::Lower
+                } else {
+                    Pin::Upper
+                };
+            }
+        }
+        (u, same_state)
+    }
+
+    /// Knot `t` of a fused rollout at the trial state and control: the next
+    /// state with its Jacobians (the nominal ones when `on_nominal`), the
+    /// stage cost and the prior penalty with their expansions.
+    #[inline(always)]
+    fn fused_knot<D, C, P>(
+        &mut self,
+        problem: &Problem<'_, D, C, P>,
+        t: usize,
+        on_nominal: bool,
+    ) -> (f64, f64, SVector<f64, NX>)
+    where
+        D: Dynamics<NX, NDX, NU> + ?Sized,
+        C: Cost<NX, NDX, NU> + ?Sized,
+        P: KlPrior<NX, NDX, NU> + ?Sized,
+    {
+        let &Problem {
+            dynamics,
+            cost,
+            prior,
+            lambda,
+        } = problem;
+        let (x, u) = (self.t_states[t], self.t_controls[t]);
+        let next = if on_nominal {
+            self.t_fx[t] = self.fx[t];
+            self.t_fu[t] = self.fu[t];
+            self.sol.states[t + 1]
+        } else {
+            dynamics.step_with_jacobians(&x, &u, &mut self.t_fx[t], &mut self.t_fu[t])
+        };
+        let e = &mut self.t_exp[t];
+        let l = cost.stage_expansion(t, &x, &u, e);
+        let p = match prior.term(t) {
+            Some(term) => prior_penalty_expansion(dynamics, &term, lambda, &x, &u, e),
+            None => 0.0,
+        };
+        (l, p, next)
     }
 
     /// Derivatives of the trial plan (after a simulation-only trial).
