@@ -11,7 +11,9 @@ def load(p):
         out[k]=r
     return out
 a=load(sys.argv[1]); b=load(sys.argv[2])
-assert a.keys()==b.keys(), (len(a),len(b))
+only_b=sorted({k[0] for k in b.keys()-a.keys()})
+assert a.keys()<=b.keys(), ('records missing from the second run', len(a), len(b))
+if only_b: print('arms only in the second run (not compared):', only_b)
 diff=0
 for k in a:
     if a[k]!=b[k]:
