@@ -25,8 +25,11 @@ use crate::records::{self, CSV_FILE, JSONL_FILE, RecordFiles, RecordKey, RecordW
 use crate::run_report::RunReport;
 use crate::shard::Shard;
 
-/// How to run.
+/// How to run. Not exhaustive (new options may come): start from
+/// [`RunOptions::default`] and set fields, e.g.
+/// `let mut o = RunOptions::default(); o.resume = true;`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct RunOptions {
     /// Continue from the records in the output folder (default false:
     /// start afresh, replacing them).

@@ -123,11 +123,9 @@ impl plato_experiments::JobExecutor for Cheap {
 
 /// Run options without progress bar or policies.
 pub fn quiet(resume: bool) -> plato_experiments::RunOptions {
-    plato_experiments::RunOptions {
-        resume,
-        parallel: true,
-        progress: false,
-        save_policies: false,
-        shard: None,
-    }
+    let mut options = plato_experiments::RunOptions::default();
+    options.resume = resume;
+    options.progress = false;
+    options.save_policies = false;
+    options
 }

@@ -24,13 +24,11 @@ const CHILD_ENV: &str = "PLATO_KILL_CHILD_DIR";
 const KILL_LINE: &str = "KILL-POINT";
 
 fn options(resume: bool) -> RunOptions {
-    RunOptions {
-        resume,
-        parallel: false,
-        progress: false,
-        save_policies: true,
-        shard: None,
-    }
+    let mut options = RunOptions::default();
+    options.resume = resume;
+    options.parallel = false;
+    options.progress = false;
+    options
 }
 
 /// The real executor, stopping the process after the first job's last

@@ -28,11 +28,10 @@ fn shard(k: usize, n: usize) -> Shard {
 }
 
 fn serial(shard: Option<Shard>) -> RunOptions {
-    RunOptions {
-        parallel: false,
-        shard,
-        ..quiet(false)
-    }
+    let mut options = quiet(false);
+    options.parallel = false;
+    options.shard = shard;
+    options
 }
 
 /// The cheap executor, holding its first job until released (so that the

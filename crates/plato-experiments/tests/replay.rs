@@ -47,10 +47,8 @@ fn a_flight_of_a_finished_run_is_written_and_matches_its_record() {
     let experiment = Experiment::from_toml_str(&tiny_toml(TWO_METHODS), "tiny")
         .expect("valid")
         .with_output(&dir);
-    let options = plato_experiments::RunOptions {
-        save_policies: true,
-        ..quiet(false)
-    };
+    let mut options = quiet(false);
+    options.save_policies = true;
     run(&experiment, &options).expect("tiny run");
     let out = dir.join("out").join("flight.mcap");
     let request = ReplayRequest {

@@ -18,13 +18,11 @@ pub fn experiment(out: &Path) -> Experiment {
 }
 
 fn options(parallel: bool, resume: bool) -> RunOptions {
-    RunOptions {
-        resume,
-        parallel,
-        progress: false,
-        save_policies: true,
-        shard: None,
-    }
+    let mut options = RunOptions::default();
+    options.resume = resume;
+    options.parallel = parallel;
+    options.progress = false;
+    options
 }
 
 fn assert_same(a: &[IterationRecord], b: &[IterationRecord]) {

@@ -20,10 +20,9 @@ fn experiment(out: &Path) -> Experiment {
 }
 
 fn sharded(resume: bool, shard: Shard) -> RunOptions {
-    RunOptions {
-        shard: Some(shard),
-        ..quiet(resume)
-    }
+    let mut options = quiet(resume);
+    options.shard = Some(shard);
+    options
 }
 
 fn shard(k: usize, n: usize) -> Shard {
@@ -204,10 +203,11 @@ fn a_shard_resumes_alone_and_never_touches_other_shards_files() {
 fn sharded_real_runs_save_every_policy() {
     let dir = scratch("shard-policies");
     let e = crate::runner::experiment(&dir);
-    let opts = |k| RunOptions {
-        progress: false,
-        shard: Some(shard(k, 3)),
-        ..RunOptions::default()
+    let opts = |k| {
+        let mut options = RunOptions::default();
+        options.progress = false;
+        options.shard = Some(shard(k, 3));
+        options
     };
     std::thread::scope(|s| {
         for k in 0..3 {
