@@ -497,24 +497,13 @@ pub fn write_claims_with(
 }
 
 /// The file name of the claims table about the PLATO arm `primary`:
-/// [`CLAIMS_FILE`] for `None`, else `claims.<label>.md` with every
-/// character outside `[A-Za-z0-9._-]` replaced by `_`.
+/// [`CLAIMS_FILE`] for `None`, else `claims.<label>.md` with the label made
+/// file-name safe by [`file_stem`](crate::file_stem) (as the policy files
+/// are).
 pub fn claims_file_name(primary: Option<&str>) -> String {
     match primary {
         None => CLAIMS_FILE.to_string(),
-        Some(label) => {
-            let slug: String = label
-                .chars()
-                .map(|c| {
-                    if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
-                        c
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
-            format!("claims.{slug}.md")
-        }
+        Some(label) => format!("claims.{}.md", crate::layout::file_stem(label)),
     }
 }
 

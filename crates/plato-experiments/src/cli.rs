@@ -49,7 +49,7 @@ options:
                writes D/claims.md
   --primary L  (with --claims) check the claims about the PLATO arm labelled L instead of
                the first PLATO arm; writes D/claims.<L, with every character outside
-               [A-Za-z0-9._-] as _>.md
+               [A-Za-z0-9._=-] as _>.md (as the policy files are named)
   --replay D --method NAME --seed S --iteration I [--flight F] [--out FILE.mcap]
                re-fly evaluation flight F (default 0) of the saved policy of method NAME
                (its label in the records, e.g. plato(lambda=100)), seed S, iteration I (the

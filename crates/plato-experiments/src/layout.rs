@@ -37,6 +37,16 @@ pub(crate) fn is_shard_file(name: &str) -> bool {
     name.starts_with("records.shard-") || name.starts_with("config_hash.shard-")
 }
 
+/// The error for a folder whose stored configuration hash `stored` is not
+/// `experiment`'s.
+pub(crate) fn config_mismatch(experiment: &Experiment, stored: String) -> ExperimentError {
+    ExperimentError::ConfigMismatch {
+        folder: experiment.output.clone(),
+        stored,
+        current: experiment.config_hash(),
+    }
+}
+
 /// Reads a hash file (`None` if absent).
 pub(crate) fn read_hash(path: &Path) -> Result<Option<String>, ExperimentError> {
     match std::fs::read_to_string(path) {

@@ -10,7 +10,7 @@ use plato_algos::IterationRecord;
 
 use crate::config::Experiment;
 use crate::error::ExperimentError;
-use crate::layout::{HASH_FILE, read_hash, sort_canonical};
+use crate::layout::{HASH_FILE, config_mismatch, read_hash, sort_canonical};
 use crate::lock::lock_exclusive;
 use crate::records::{self, RecordFiles, RecordKey};
 use crate::run_report::RunReport;
@@ -96,11 +96,7 @@ fn shard_files(dir: &Path) -> Result<(Vec<Shard>, usize), ExperimentError> {
 fn check_folder_hash(experiment: &Experiment) -> Result<(), ExperimentError> {
     let dir = experiment.output.as_path();
     let current = experiment.config_hash();
-    let mismatch = |stored: String| ExperimentError::ConfigMismatch {
-        folder: dir.to_path_buf(),
-        stored,
-        current: current.clone(),
-    };
+    let mismatch = |stored: String| config_mismatch(experiment, stored);
     match read_hash(&dir.join(HASH_FILE))? {
         Some(h) if h == current => Ok(()),
         Some(h) => Err(mismatch(h)),

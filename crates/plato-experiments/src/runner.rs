@@ -16,8 +16,8 @@ use crate::config::Experiment;
 use crate::error::ExperimentError;
 use crate::executor::{Job, JobExecutor, TrainerExecutor, iteration_work_steps};
 use crate::layout::{
-    CONFIG_FILE, HASH_FILE, POLICY_DIR, RESOLVED_FILE, canonical_jobs, is_shard_file, policy_path,
-    read_hash, sort_canonical,
+    CONFIG_FILE, HASH_FILE, POLICY_DIR, RESOLVED_FILE, canonical_jobs, config_mismatch,
+    is_shard_file, policy_path, read_hash, sort_canonical,
 };
 use crate::lock::{lock_exclusive, lock_shard};
 use crate::progress::progress_bar;
@@ -217,11 +217,7 @@ fn read_stored(
 ) -> Result<(Vec<IterationRecord>, bool), ExperimentError> {
     let dir = experiment.output.as_path();
     let current = experiment.config_hash();
-    let mismatch = |stored: String| ExperimentError::ConfigMismatch {
-        folder: dir.to_path_buf(),
-        stored,
-        current: current.clone(),
-    };
+    let mismatch = |stored: String| config_mismatch(experiment, stored);
     let read = records::read_jsonl(&files.jsonl)?;
     let mut hashes = vec![dir.join(HASH_FILE)];
     hashes.extend(shard.map(|s| s.hash_file(dir)));

@@ -237,9 +237,10 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Solvers<NX, NDX, NU> {
         let e = self.expert_step(r, tally);
         let expert = controller(ActionSource::Expert, &e);
         let alpha = self.config.mpc.solver.temperature;
-        let weight = match lambda.per_step() {
-            true => lambda.trust_region(&expert.action, l, alpha),
-            false => Some(r.lambda),
+        let weight = if lambda.per_step() {
+            lambda.trust_region(&expert.action, l, alpha)
+        } else {
+            Some(r.lambda)
         };
         let closed = e
             .recovery
