@@ -24,6 +24,7 @@ pub const VEHICLE_RADIUS: f64 = 0.23;
 ///         + w_ω |ω|²                          (angular velocity, rad/s)
 ///         + w_u |u − u_hover|²                (motor speeds, rad/s)
 ///         + w_o φ_δ(d_safe − sd(p))           (obstacles, m)
+///         + w_c φ_δ(p_z − h_c)                (ceiling, optional, m)
 /// ```
 ///
 /// with the paper's weights as defaults (`w_u = 5e-3`, reading the paper's
@@ -100,6 +101,68 @@ pub struct TaskCostConfig {
     /// is the stage cost without the control term, times this). Default 1.
     /// In `[0, 1e6]`.
     pub terminal_weight: f64,
+    /// An optional soft ceiling below the flight envelope's height bound
+    /// (see [`CeilingConfig`]). None by default (the paper's cost).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ceiling: Option<CeilingConfig>,
+}
+
+/// The ceiling term `w_c φ_δ(p_z − h_c)` of [`TaskCostConfig`]: zero below
+/// the height `h_c`, the obstacles' smoothed hinge (width
+/// [`TaskCostConfig::hinge_width_m`]) above it, with the same Gauss–Newton
+/// curvature. It makes the task cost steep, and its curvature large, as the
+/// vehicle climbs toward the envelope's ceiling
+/// ([`FlightEnvelope::max_height_m`](crate::FlightEnvelope::max_height_m)),
+/// which the quadratic height term alone does not: its curvature is the
+/// same at any height, so a KL trust region on the teacher's cost model
+/// (plato-algos' `trust_region` λ adaptation) cannot see a climb coming
+/// (docs/experiments/strict/exits).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CeilingConfig {
+    /// `w_c`, per metre of hinge. Default 5e4 (the obstacle weight). In
+    /// `(0, 1e9]`.
+    pub weight: f64,
+    /// `h_c` (m above the ground), where the hinge starts. Default 3 m, one
+    /// metre below the default envelope. In `(0, 1e3]` m.
+    pub height_m: f64,
+}
+
+impl Default for CeilingConfig {
+    fn default() -> Self {
+        Self {
+            weight: 5e4,
+            height_m: 3.0,
+        }
+    }
+}
+
+impl CeilingConfig {
+    /// Checks both fields; the error names the field and its range.
+    ///
+    /// # Errors
+    /// [`AlgoError::InvalidConfig`].
+    pub fn validate(&self) -> Result<(), AlgoError> {
+        check_f64(
+            "TaskCostConfig::ceiling.weight",
+            self.weight,
+            |x| x > 0.0 && x <= 1e9,
+            "a weight in (0, 1e9]",
+        )?;
+        check_f64(
+            "TaskCostConfig::ceiling.height_m",
+            self.height_m,
+            |x| x > 0.0 && x <= 1e3,
+            "a height in (0, 1000] m",
+        )
+    }
+
+    /// The term's value, its derivative in `p_z` and its Gauss–Newton
+    /// curvature at height `z` (m), with hinge width `delta` (m).
+    pub(crate) fn terms(&self, z: f64, delta: f64) -> (f64, f64, f64) {
+        let (phi, dphi, curv) = smoothed_hinge(z - self.height_m, delta);
+        (self.weight * phi, self.weight * dphi, self.weight * curv)
+    }
 }
 
 impl Default for TaskCostConfig {
@@ -120,6 +183,7 @@ impl Default for TaskCostConfig {
             centring_gain_per_s: 0.0,
             max_centring_speed_m_s: 0.5,
             terminal_weight: 1.0,
+            ceiling: None,
         }
     }
 }
@@ -215,7 +279,9 @@ impl TaskCostConfig {
             |x| (0.0..=1e6).contains(&x),
             "a multiplier in [0, 1e6]",
         )?;
-        Ok(())
+        self.ceiling
+            .as_ref()
+            .map_or(Ok(()), CeilingConfig::validate)
     }
 
     /// The target velocity `v*` (world frame, m/s) for a vehicle at
@@ -371,6 +437,14 @@ impl<'a> TaskCost<'a> {
         self.config.obstacle_weight * smoothed_hinge(s, self.config.hinge_width_m).0
     }
 
+    /// The ceiling term's value, `p_z` derivative and Gauss–Newton curvature
+    /// at height `z` (m); zeros without a ceiling.
+    fn ceiling_terms(&self, z: f64) -> (f64, f64, f64) {
+        self.config.ceiling.map_or((0.0, 0.0, 0.0), |ceiling| {
+            ceiling.terms(z, self.config.hinge_width_m)
+        })
+    }
+
     fn parts(&self, x: &SVector<f64, 13>) -> Parts {
         let q = quadrotor::orientation(x);
         let (e, j) = rotation_error(&q, &self.target_orientation);
@@ -393,7 +467,8 @@ impl<'a> TaskCost<'a> {
             + c.height_weight * dh * dh
             + c.orientation_weight * s.e.norm_squared()
             + c.angular_velocity_weight * s.w.norm_squared()
-            + self.obstacle_cost(&s.p);
+            + self.obstacle_cost(&s.p)
+            + self.ceiling_terms(s.p.z).0;
         finite_or_max(value)
     }
 
@@ -421,10 +496,11 @@ impl<'a> TaskCost<'a> {
             lx[tv + i] = 2.0 * c.velocity_weight * dv[i];
             lxx[(tv + i, tv + i)] = 2.0 * c.velocity_weight;
         }
-        // Height.
+        // Height, and the ceiling's hinge (Gauss-Newton curvature).
         let dh = s.p.z - c.target_height_m;
-        lx[2] += 2.0 * c.height_weight * dh;
-        lxx[(2, 2)] += 2.0 * c.height_weight;
+        let (ceiling, ceiling_slope, ceiling_curv) = self.ceiling_terms(s.p.z);
+        lx[2] += 2.0 * c.height_weight * dh + ceiling_slope;
+        lxx[(2, 2)] += 2.0 * c.height_weight + ceiling_curv;
         // Orientation (Gauss-Newton).
         let tr = index::TANGENT_ROTATION;
         let g_rot = 2.0 * c.orientation_weight * s.j.tr_mul(&s.e);
@@ -459,7 +535,8 @@ impl<'a> TaskCost<'a> {
             + c.height_weight * dh * dh
             + c.orientation_weight * s.e.norm_squared()
             + c.angular_velocity_weight * s.w.norm_squared()
-            + obstacle;
+            + obstacle
+            + ceiling;
         if scale != 1.0 {
             *lx *= scale;
             *lxx *= scale;

@@ -95,7 +95,7 @@ pub use config::{
     LocalMapConfig, MapFrame, NoiseConfig, ObservationKind, ResetConfig, TrainerConfig,
     WorldSwitch, quadrotor_teacher,
 };
-pub use cost::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
+pub use cost::{CeilingConfig, TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 pub use evaluation::{evaluate_policy, evaluation_world, trace_evaluation_flight};
 pub use flight::NoFreePosition;
 pub use observation::{FULL_STATE_DIM, QuadrotorObservation};

@@ -4,7 +4,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 use plato_dynamics::{Dynamics, Quadrotor, quadrotor};
 use plato_ilqg::{Cost, StageExpansion, TerminalExpansion};
-use plato_quadrotor::{TaskCost, TaskCostConfig, VEHICLE_RADIUS};
+use plato_quadrotor::{CeilingConfig, TaskCost, TaskCostConfig, VEHICLE_RADIUS};
 use plato_world::prelude::*;
 use plato_world::{ForestConfig, Obstacle, Scene, World};
 use proptest::prelude::*;
@@ -96,10 +96,34 @@ fn hinge_zone_is_stable(scene: &dyn Scene, p: &Vector3<f64>, c: &TaskCostConfig)
 }
 
 fn check_expansion(seed: u64, x: State, u: SVector<f64, 4>) -> Result<(), TestCaseError> {
+    check_expansion_with(TaskCostConfig::default(), seed, x, u)
+}
+
+/// Whether the ceiling's hinge (if any) is active at height `z`, and `z` is
+/// not within finite-difference reach of its kinks.
+fn ceiling_state(c: &TaskCostConfig, z: f64) -> (bool, bool) {
+    let Some(ceiling) = c.ceiling else {
+        return (false, true);
+    };
+    let s = z - ceiling.height_m;
+    let margin = 1e-3;
+    (
+        s > 0.0,
+        s.abs() > margin && (s - c.hinge_width_m).abs() > margin,
+    )
+}
+
+fn check_expansion_with(
+    config: TaskCostConfig,
+    seed: u64,
+    x: State,
+    u: SVector<f64, 4>,
+) -> Result<(), TestCaseError> {
     let quad = Quadrotor::hummingbird();
     let p = quadrotor::position(&x);
     let scene = forest(seed, p.x);
-    let config = TaskCostConfig::default();
+    let (ceiling_active, ceiling_stable) = ceiling_state(&config, p.z);
+    prop_assume!(ceiling_stable);
     let cost = TaskCost::new(&scene, config, quad.hover_control())
         .unwrap()
         .with_target_velocity(Vector3::new(2.0, 0.3, 0.0));
@@ -186,7 +210,7 @@ fn check_expansion(seed: u64, x: State, u: SVector<f64, 4>) -> Result<(), TestCa
         );
         // ... and equals it exactly where the hinge is inactive.
         let s = config.d_safe_m - sd;
-        if s < 0.0 {
+        if s < 0.0 && !ceiling_active {
             prop_assert!(diff.amax() <= tol, "inactive hinge, diff {}", diff.amax());
         }
     }
@@ -250,6 +274,23 @@ proptest! {
     }
 
     #[test]
+    fn expansion_matches_finite_differences_under_a_ceiling(
+        seed in forest_seed(),
+        x in flight_state(),
+        u in motor_speeds(),
+        z in 2.5f64..4.5,
+        weight in 1e3f64..1e5,
+    ) {
+        let config = TaskCostConfig {
+            ceiling: Some(CeilingConfig { weight, height_m: 3.0 }),
+            ..TaskCostConfig::default()
+        };
+        let mut y = x;
+        y[2] = z;
+        check_expansion_with(config, seed, y, u)?;
+    }
+
+    #[test]
     fn terminal_expansion_is_the_scaled_state_part(
         seed in forest_seed(),
         x in flight_state(),
@@ -304,6 +345,65 @@ fn hinge_penalises_only_within_d_safe() {
     let s = cfg.d_safe_m - sd;
     let expected = cfg.obstacle_weight * (s - 0.5 * cfg.hinge_width_m);
     assert!((cost.obstacle_cost(&close) - expected).abs() <= 1e-6 * expected);
+}
+
+#[test]
+fn ceiling_penalises_only_above_its_height() {
+    let quad = Quadrotor::hummingbird();
+    let scene = forest(3, 0.0);
+    let ceiling = CeilingConfig {
+        weight: 2e4,
+        height_m: 3.0,
+    };
+    let cfg = TaskCostConfig {
+        ceiling: Some(ceiling),
+        ..TaskCostConfig::default()
+    };
+    let with = TaskCost::new(&scene, cfg, quad.hover_control()).unwrap();
+    let without = TaskCost::new(&scene, TaskCostConfig::default(), quad.hover_control()).unwrap();
+    let u = quad.hover_control();
+    let at = |z: f64| quadrotor::state_at_rest(&Vector3::new(0.0, 0.0, z));
+    for z in [1.2, 2.0, 2.999] {
+        assert_eq!(
+            with.stage_cost(0, &at(z), &u),
+            without.stage_cost(0, &at(z), &u)
+        );
+    }
+    // In the linear zone: w_c (s - δ/2) on top of the cost without it.
+    let s = 0.5;
+    let extra = with.stage_cost(0, &at(3.0 + s), &u) - without.stage_cost(0, &at(3.0 + s), &u);
+    let expected = ceiling.weight * (s - 0.5 * cfg.hinge_width_m);
+    assert!(
+        (extra - expected).abs() <= 1e-9 * expected,
+        "{extra} vs {expected}"
+    );
+}
+
+#[test]
+fn ceiling_fields_are_checked_by_name() {
+    for (ceiling, field) in [
+        (
+            CeilingConfig {
+                weight: 0.0,
+                height_m: 3.0,
+            },
+            "ceiling.weight",
+        ),
+        (
+            CeilingConfig {
+                weight: 1.0,
+                height_m: f64::NAN,
+            },
+            "ceiling.height_m",
+        ),
+    ] {
+        let cfg = TaskCostConfig {
+            ceiling: Some(ceiling),
+            ..TaskCostConfig::default()
+        };
+        let err = cfg.validate().unwrap_err().to_string();
+        assert!(err.contains(field), "{err}");
+    }
 }
 
 #[test]
