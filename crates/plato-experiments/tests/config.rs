@@ -416,3 +416,16 @@ fn a_method_may_override_its_own_trainer() {
     let msg = err(&text);
     assert!(msg.contains("methods[0].trainer.teacher.horizn"), "{msg}");
 }
+
+#[test]
+fn a_method_can_add_the_optional_ceiling_and_its_keys_are_checked() {
+    let ceiling = "[[methods]]\nkind = \"plato\"\nlambda = 1.0\n\n\
+                   [methods.trainer.cost.ceiling]\nweight = 2e4\nheight_m = 2.5\n";
+    let e = load(&tiny_toml(ceiling)).expect("valid");
+    let c = e.arms[0].trainer.cost.ceiling.expect("the ceiling is set");
+    assert_eq!((c.weight, c.height_m), (2e4, 2.5));
+    let msg = err(&tiny_toml(&ceiling.replace("height_m", "heigth_m")));
+    assert!(msg.contains("heigth_m"), "{msg}");
+    let msg = err(&tiny_toml(&ceiling.replace("2e4", "-1.0")));
+    assert!(msg.contains("ceiling.weight"), "{msg}");
+}

@@ -29,6 +29,11 @@ const OWNED: &[(&str, &str)] = &[
     ),
 ];
 
+/// Optional tables of the trainer configuration, absent from its serialised
+/// default (`None`): an override may add them whole; their own keys are
+/// then checked when the trainer configuration is deserialised.
+const OPTIONAL_TABLES: [&str; 1] = ["trainer.cost.ceiling"];
+
 /// Merges `over` into `base` key by key; every key of `over` must exist in
 /// `base` with a value of the same type (an integer is accepted where a
 /// float is expected).
@@ -56,6 +61,13 @@ pub(super) fn overlay(
             }
         };
         let expected = allowed();
+        if !base.contains_key(key)
+            && value.is_table()
+            && OPTIONAL_TABLES.iter().any(|o| Some(*o) == owned)
+        {
+            base.insert(key.clone(), value.clone());
+            continue;
+        }
         let Some(slot) = base.get_mut(key) else {
             return Err(ExperimentError::UnknownKey { field: p, expected });
         };
