@@ -186,6 +186,7 @@ mod mlp;
 mod normalisation;
 mod onnx;
 mod onnx_eval;
+mod onnx_graph;
 mod onnx_model;
 mod protobuf;
 mod real;
@@ -204,7 +205,8 @@ pub use mlp::GaussianMlp;
 pub use normalisation::ZERO_STD_RELATIVE;
 pub use onnx::{ONNX_IR_VERSION, ONNX_OPSET, OnnxPrecision};
 pub use onnx_eval::MAX_TENSOR_ENTRIES;
-pub use onnx_model::{OnnxModel, OnnxTensor, OnnxValueInfo};
+pub use onnx_graph::{OnnxTensor, OnnxValueInfo};
+pub use onnx_model::OnnxModel;
 pub use train::{AdamFitter, TrainReport};
 
 /// The README's example, compiled and run as a doctest.

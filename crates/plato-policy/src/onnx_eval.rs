@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use crate::error::PolicyError;
-use crate::onnx_model::{Node, OnnxTensor};
+use crate::onnx_graph::{Node, OnnxTensor};
 use crate::protobuf::malformed;
 
 /// The most entries a tensor computed by the evaluator may have (2²⁵,

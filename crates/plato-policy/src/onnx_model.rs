@@ -11,37 +11,8 @@ use std::path::Path;
 
 use crate::error::PolicyError;
 use crate::onnx_eval::{entry_count, eval_node};
+use crate::onnx_graph::{Node, OnnxTensor, OnnxValueInfo};
 use crate::protobuf::{Reader, Value, malformed};
-
-/// A dense tensor, row-major.
-#[derive(Debug, Clone, PartialEq)]
-pub struct OnnxTensor {
-    /// The dimensions (a matrix: `[rows, cols]`).
-    pub dims: Vec<usize>,
-    /// The entries, row-major (`dims` multiplied out of them).
-    pub values: Vec<f64>,
-}
-
-/// A graph input or output: its name and dimensions (`None` for a
-/// symbolic one such as the batch).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct OnnxValueInfo {
-    /// The tensor's name.
-    pub name: String,
-    /// Its dimensions.
-    pub dims: Vec<Option<usize>>,
-}
-
-/// One node of the graph: operator, operand and result names, and its
-/// integer and float attributes.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Node {
-    pub op: String,
-    pub inputs: Vec<String>,
-    pub outputs: Vec<String>,
-    pub ints: Vec<(String, i64)>,
-    pub floats: Vec<(String, f32)>,
-}
 
 /// An ONNX model parsed from its protocol-buffers encoding (the subset
 /// described in the module docs), ready to evaluate.
