@@ -36,7 +36,7 @@ use std::process::ExitCode;
 use nalgebra::SVector;
 use plato::algos::{ActionSource, Failure, IterationRecord, StepInfo, StepObserver, Task};
 use plato::dynamics::Dynamics;
-use plato::experiments::{Arm, Experiment};
+use plato::experiments::{Arm, Experiment, write_atomic};
 use plato::quadrotor::{FlightEnvelope, QuadrotorTask, Trainer};
 use rayon::prelude::*;
 
@@ -453,9 +453,9 @@ fn parse_args() -> Result<Args, String> {
     })
 }
 
+/// Writes `dir/name` atomically (a kill leaves the old file or the new one).
 fn write(dir: &Path, name: &str, text: &str) -> Result<(), String> {
-    let path = dir.join(name);
-    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))
+    write_atomic(&dir.join(name), text).map_err(|e| e.to_string())
 }
 
 fn run(args: &Args) -> Result<(), String> {
@@ -498,8 +498,11 @@ fn run(args: &Args) -> Result<(), String> {
             out
         })
         .collect::<Result<_, _>>()?;
-    let failures: Vec<FailureRow> = outs.iter().flat_map(|o| o.failures.clone()).collect();
-    let iterations: Vec<IterRow> = outs.iter().flat_map(|o| o.iterations.clone()).collect();
+    let (mut failures, mut iterations) = (Vec::new(), Vec::new());
+    for out in outs {
+        failures.extend(out.failures);
+        iterations.extend(out.iterations);
+    }
     std::fs::create_dir_all(&args.out).map_err(|e| e.to_string())?;
     write(&args.out, "failures.csv", &failures_csv(&failures))?;
     write(&args.out, "iterations.csv", &iterations_csv(&iterations))?;

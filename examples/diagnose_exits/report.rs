@@ -8,6 +8,37 @@ use plato::experiments::Experiment;
 
 use crate::{BANDS, FailureRow, IterRow, IterStats, Kind, mean_of};
 
+/// A row that belongs to one arm and one training iteration.
+trait ArmRow {
+    fn arm(&self) -> &str;
+    fn iteration(&self) -> usize;
+}
+
+impl ArmRow for FailureRow {
+    fn arm(&self) -> &str {
+        &self.arm
+    }
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+}
+
+impl ArmRow for IterRow {
+    fn arm(&self) -> &str {
+        &self.arm
+    }
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+}
+
+/// The rows of `arm` from iteration `from` on.
+fn of_arm<'a, R: ArmRow>(rows: &'a [R], arm: &str, from: usize) -> Vec<&'a R> {
+    rows.iter()
+        .filter(|r| r.arm() == arm && r.iteration() >= from)
+        .collect()
+}
+
 fn opt(v: Option<f64>) -> String {
     v.map_or_else(String::new, |v| format!("{v:.4}"))
 }
@@ -120,15 +151,9 @@ fn counts_table(arms: &[String], f: &[FailureRow], it: &[IterRow], from: usize) 
         "| arm | crashes | height exits | lateral exits | both | unmatched | records (crashes + exits) | mean λ | mean KL | mean pull (all steps) | share of steps pull > 0.9 | share of steps \\|dy\\| > 6 m | share of steps z > 2.5 m |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for arm in arms {
-        let rows: Vec<_> = f
-            .iter()
-            .filter(|r| &r.arm == arm && r.iteration >= from)
-            .collect();
+        let rows = of_arm(f, arm, from);
         let n = |k: Kind| rows.iter().filter(|r| r.kind == k).count();
-        let its: Vec<_> = it
-            .iter()
-            .filter(|r| &r.arm == arm && r.iteration >= from)
-            .collect();
+        let its = of_arm(it, arm, from);
         let rc: usize = its.iter().map(|r| r.record.training_crashes).sum();
         let re: usize = its.iter().map(|r| r.record.training_envelope_exits).sum();
         let lambda = mean_of(its.iter().map(|r| r.record.mean_lambda));
@@ -173,10 +198,8 @@ fn geometry_table(arms: &[String], f: &[FailureRow], from: usize, dt: f64) -> St
     );
     for arm in arms {
         for kind in [Kind::Crash, Kind::Height, Kind::Lateral] {
-            let rows: Vec<_> = f
-                .iter()
-                .filter(|r| &r.arm == arm && r.iteration >= from && r.kind == kind)
-                .collect();
+            let mut rows = of_arm(f, arm, from);
+            rows.retain(|r| r.kind == kind);
             if rows.is_empty() {
                 continue;
             }
@@ -263,10 +286,7 @@ fn band_table(arms: &[String], it: &[IterRow], from: usize) -> String {
         "| arm | height band | share of steps | mean pull | mean executed − expert collective (rad/s) | mean learner − expert collective (rad/s) |\n|---|---|---|---|---|---|\n",
     );
     for arm in arms {
-        let its: Vec<_> = it
-            .iter()
-            .filter(|r| &r.arm == arm && r.iteration >= from)
-            .collect();
+        let its = of_arm(it, arm, from);
         let steps: usize = its.iter().map(|r| r.stats.steps).sum();
         for (b, (lo, hi)) in BANDS.iter().enumerate() {
             let sum =

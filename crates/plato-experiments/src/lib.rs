@@ -190,7 +190,8 @@ pub use plots::{
 pub use presets::{PRESETS, Preset, Scale, load_preset, preset};
 pub use records::{
     CSV_FILE, JSONL_FILE, ReadRecords, RecordFiles, RecordKey, RecordWriter, csv_header, csv_line,
-    json_line, non_finite_text, parse_json_line, read_jsonl, read_run_folder, write_records,
+    json_line, non_finite_text, parse_json_line, read_jsonl, read_run_folder, write_atomic,
+    write_records,
 };
 pub use replay::{ReplayReport, ReplayRequest, run_replay_command, write_replay};
 pub use report::{

@@ -441,7 +441,10 @@ pub fn read_jsonl(path: &Path) -> Result<ReadRecords, ExperimentError> {
 /// (unique to this process and call, so concurrent writers such as shards
 /// on a shared file system never share one), `fsync`, then rename. Readers
 /// see the old or the new content, never a part.
-pub(crate) fn write_atomic(path: &Path, content: &str) -> Result<(), ExperimentError> {
+///
+/// # Errors
+/// [`ExperimentError::Io`] naming the file that could not be written.
+pub fn write_atomic(path: &Path, content: &str) -> Result<(), ExperimentError> {
     write_atomic_bytes(path, content.as_bytes())
 }
 

@@ -429,3 +429,18 @@ fn a_method_can_add_the_optional_ceiling_and_its_keys_are_checked() {
     let msg = err(&tiny_toml(&ceiling.replace("2e4", "-1.0")));
     assert!(msg.contains("ceiling.weight"), "{msg}");
 }
+
+#[test]
+fn the_ceiling_can_be_added_to_the_task_after_a_switch() {
+    let ceiling = "[[methods]]\nkind = \"plato\"\nlambda = 1.0\n\n\
+                   [methods.trainer.switch.cost.ceiling]\nheight_m = 2.5\n";
+    let text = tiny_toml(ceiling).replace("world = \"forest\"", "world = \"switching\"");
+    let e = load(&text).expect("valid");
+    let t = &e.arms[0].trainer;
+    assert_eq!(
+        t.cost.ceiling, None,
+        "only the task after the switch has it"
+    );
+    let after = t.switch.expect("a switching run").cost.ceiling;
+    assert_eq!(after.map(|c| c.height_m), Some(2.5));
+}

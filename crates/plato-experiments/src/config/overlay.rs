@@ -31,8 +31,10 @@ const OWNED: &[(&str, &str)] = &[
 
 /// Optional tables of the trainer configuration, absent from its serialised
 /// default (`None`): an override may add them whole; their own keys are
-/// then checked when the trainer configuration is deserialised.
-const OPTIONAL_TABLES: [&str; 1] = ["trainer.cost.ceiling"];
+/// then checked when the trainer configuration is deserialised. The
+/// ceiling belongs to a task cost: the run's, and the one after a world
+/// switch (`trainer.switch.cost`, present when the world is "switching").
+const OPTIONAL_TABLES: [&str; 2] = ["trainer.cost.ceiling", "trainer.switch.cost.ceiling"];
 
 /// Merges `over` into `base` key by key; every key of `over` must exist in
 /// `base` with a value of the same type (an integer is accepted where a
