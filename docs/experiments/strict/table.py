@@ -7,7 +7,8 @@ on the seeds they share: the final-iteration MTTF restricted to a cap C
 Student-t interval over seeds, the share of final flights at C, the area
 under the MTTF curve (mean restricted MTTF over all iterations), training
 failures (crashes + envelope exits) per 2 minutes over iterations >= 1, and
-paired differences (arm - reference) with 95 % intervals.
+paired differences (arm - reference: final MTTF, AUC and failures per 2
+minutes) with 95 % intervals.
 
 usage: table.py --cap C [--ref LABEL@DIR] DIR [DIR ...]
 """
@@ -76,7 +77,7 @@ def main():
     ref = arms.get(a.ref) if a.ref else None
     print(f"cap {a.cap:g} s, {len(common)} common seeds; mean ± 95 % half-width over seeds")
     head = f"{'arm':58} {'final MTTF':>15} {'capped':>7} {'AUC':>15} {'failures/2min':>15} {'(crash+exit)':>13}"
-    print(head + ("   Δfinal vs ref     ΔAUC vs ref" if ref else ""))
+    print(head + ("   Δfinal vs ref     ΔAUC vs ref     Δfailures/2min vs ref" if ref else ""))
     for name, seeds in arms.items():
         s = [seeds[k] for k in sorted(common)]
         f, fh = interval([x["final"] for x in s])
@@ -89,7 +90,9 @@ def main():
             r = [ref[k] for k in sorted(common)]
             df, dfh = interval([x["final"] - y["final"] for x, y in zip(s, r)])
             du, duh = interval([x["auc"] - y["auc"] for x, y in zip(s, r)])
+            dg, dgh = interval([x["fail"] - y["fail"] for x, y in zip(s, r)])
             line += f"  {df:+7.1f} [{df-dfh:+.1f}, {df+dfh:+.1f}]  {du:+6.1f} [{du-duh:+.1f}, {du+duh:+.1f}]"
+            line += f"  {dg:+5.2f} [{dg-dgh:+.2f}, {dg+dgh:+.2f}]"
         print(line)
 
 if __name__ == "__main__":

@@ -3,9 +3,11 @@ without it, from a diagnose_exits iterations.csv: final (iteration 9) MTTF,
 mean MTTF over iterations 0-9 (AUC) and failures (crashes + exits) per 2
 minutes of training flight over iterations 1-9.
 usage: python3 docs/experiments/strict/ceiling/paired.py DIR"""
-import csv, math, statistics as st, sys
+import csv, os, statistics as st, sys
 
-T9 = 2.2621571627409915  # t_(0.975, 9)
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from table import interval  # noqa: E402  (docs/experiments/strict/table.py)
+
 rows = list(csv.DictReader(open(f"{sys.argv[1]}/iterations.csv")))
 
 def per_seed(arm):
@@ -18,7 +20,7 @@ def per_seed(arm):
     return final, auc, fails
 
 def iv(xs):
-    m = st.mean(xs); h = T9 * st.stdev(xs) / math.sqrt(len(xs))
+    m, h = interval(xs)
     return f"{m:.2f} [{m - h:.2f}, {m + h:.2f}]"
 
 arms = sorted({r["arm"] for r in rows}, key=lambda a: [r["arm"] for r in rows].index(a))
