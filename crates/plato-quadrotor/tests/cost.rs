@@ -87,30 +87,31 @@ fn distance_is_smooth(scene: &dyn Scene, p: &Vector3<f64>) -> bool {
     })
 }
 
-/// Hinge argument `s = d_safe − sd(p)` stays inside one zone of the smoothed
-/// hinge within ±2 mm (so second differences do not straddle a kink of φ'').
+/// A hinge argument `s` at least 3 mm from the kinks of the smoothed hinge
+/// of width `delta` (0 and `delta`), so second differences do not straddle
+/// a kink of φ''.
+fn away_from_kinks(s: f64, delta: f64) -> bool {
+    let margin = 3e-3;
+    s.abs() > margin && (s - delta).abs() > margin
+}
+
+/// The obstacle hinge's argument `s = d_safe − sd(p)` is away from its kinks.
 fn hinge_zone_is_stable(scene: &dyn Scene, p: &Vector3<f64>, c: &TaskCostConfig) -> bool {
     let s = c.d_safe_m - scene.signed_distance(p, c.vehicle_radius_m).distance;
-    let margin = 3e-3;
-    (s.abs() > margin) && ((s - c.hinge_width_m).abs() > margin)
+    away_from_kinks(s, c.hinge_width_m)
 }
 
 fn check_expansion(seed: u64, x: State, u: SVector<f64, 4>) -> Result<(), TestCaseError> {
     check_expansion_with(TaskCostConfig::default(), seed, x, u)
 }
 
-/// Whether the ceiling's hinge (if any) is active at height `z`, and `z` is
-/// not within finite-difference reach of its kinks.
+/// Whether the ceiling's hinge (if any) is active at height `z`, and its
+/// argument is away from its kinks.
 fn ceiling_state(c: &TaskCostConfig, z: f64) -> (bool, bool) {
-    let Some(ceiling) = c.ceiling else {
-        return (false, true);
-    };
-    let s = z - ceiling.height_m;
-    let margin = 1e-3;
-    (
-        s > 0.0,
-        s.abs() > margin && (s - c.hinge_width_m).abs() > margin,
-    )
+    c.ceiling.map_or((false, true), |ceiling| {
+        let s = z - ceiling.height_m;
+        (s > 0.0, away_from_kinks(s, c.hinge_width_m))
+    })
 }
 
 fn check_expansion_with(
