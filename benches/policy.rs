@@ -1,6 +1,7 @@
 //! Criterion benches of plato-policy: single-observation inference, the
 //! batched inference of 20 observations (an evaluation step), the
-//! policy Jacobian, and one training epoch on 10,000 samples, for the
+//! policy Jacobian, one training epoch on 10,000 samples and a refit of the
+//! paper presets (40,000 samples, 4,000 Adam steps), for the
 //! laser network (40 → 40 → 40 → 4) and the camera network (110 → 40 → 40 → 4).
 //! Training epochs are measured with the default f32 passes and with all-f64
 //! arithmetic. A wider laser network (40 → 256 → 256 → 4, `laser_256`) is
@@ -150,10 +151,40 @@ fn bench_wide_epoch(c: &mut Criterion) {
     group.finish();
 }
 
+/// A refit as in the paper presets at their last iteration: 40,000 samples,
+/// a budget of 4,000 Adam steps (7 whole epochs of 625 minibatches of 64),
+/// warm-started from a fitted network, default f32 passes.
+fn bench_refit(c: &mut Criterion, name: &str, obs_dim: usize) {
+    let data = dataset(obs_dim, 40_000, 11);
+    let mut model = GaussianMlp::<NU>::new(obs_dim, MlpConfig::default()).expect("valid net");
+    let warm = TrainConfig {
+        epochs: 1,
+        ..TrainConfig::default()
+    };
+    model.fit(&data, &warm).expect("fit");
+    let refit = TrainConfig {
+        step_budget: 4000,
+        ..TrainConfig::default()
+    };
+    let mut group = c.benchmark_group(name);
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8));
+    group.bench_function("refit_40k_budget4000_f32", |b| {
+        b.iter(|| {
+            let mut m = model.clone();
+            black_box(m.fit(&data, &refit).expect("fit"))
+        })
+    });
+    group.finish();
+}
+
 fn benches(c: &mut Criterion) {
     bench_net(c, "laser_40", 40);
     bench_net(c, "camera_110", 110);
     bench_wide_epoch(c);
+    bench_refit(c, "laser_40", 40);
+    bench_refit(c, "camera_110", 110);
 }
 
 /// The minimum over `reps` runs of the mean wall time (s) of `inner` calls of `f`.

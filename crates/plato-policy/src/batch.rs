@@ -41,6 +41,19 @@ pub(crate) struct BatchWork<T> {
     acts: Vec<Vec<T>>,
     g0: Vec<T>,
     g1: Vec<T>,
+    /// The whitened observations of a whole dataset (one column per
+    /// sample), when [`cache_inputs`](Self::cache_inputs) filled them.
+    inputs: Vec<T>,
+}
+
+/// Where a pass takes its whitened inputs from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Inputs {
+    /// Whitens the samples' observations in the pass.
+    Whiten,
+    /// Copies them from [`BatchWork::cache_inputs`]'s columns (the same
+    /// values: the same expression, computed once per dataset).
+    Cached,
 }
 
 impl<T: Real> BatchWork<T> {
@@ -57,7 +70,17 @@ impl<T: Real> BatchWork<T> {
             acts: sizes.iter().map(|&s| vec![T::ZERO; s * cap]).collect(),
             g0: vec![T::ZERO; max_w * cap],
             g1: vec![T::ZERO; max_w * cap],
+            inputs: Vec::new(),
         }
+    }
+
+    /// Whitens every observation of `data` once into the input cache that
+    /// passes with [`Inputs::Cached`] read (reusing its allocation).
+    pub fn cache_inputs<const NU: usize>(&mut self, norm: &Normalisation<NU>, data: &Dataset<NU>) {
+        self.inputs.clear();
+        self.inputs
+            .resize(data.len() * data.observation_dim(), T::ZERO);
+        whiten(&mut self.inputs, norm, data, 0..data.len());
     }
 
     /// Adds the gradient of the last pass into `grad` (model layout).
@@ -95,8 +118,9 @@ impl<T: Real> BatchWork<T> {
     /// most `cap`) with the loaded weights. Returns the *sum* of the
     /// per-sample losses; with `Some(scale)` leaves `scale · ∂(sum)/∂θ` in the
     /// gradient buffer (see [`add_gradient_to`](Self::add_gradient_to)).
-    /// (Always inlined, so that it is compiled for the instruction set its
-    /// caller dispatched to.)
+    /// With [`Inputs::Cached`] the inputs come from the cache of the same
+    /// `data` and normalisation. (Always inlined, so that it is compiled for
+    /// the instruction set its caller dispatched to.)
     #[inline(always)]
     pub fn pass<const NU: usize>(
         &mut self,
@@ -104,10 +128,20 @@ impl<T: Real> BatchWork<T> {
         data: &Dataset<NU>,
         idx: &[usize],
         grad_scale: Option<f64>,
+        inputs: Inputs,
     ) -> f64 {
         debug_assert!(idx.len() <= self.cap);
         debug_assert_eq!(self.layers.last().map(|s| s.out), Some(NU));
-        whiten(&mut self.acts[0], model.norm, data, idx);
+        match inputs {
+            Inputs::Whiten => whiten(&mut self.acts[0], model.norm, data, idx.iter().copied()),
+            Inputs::Cached => {
+                let d = data.observation_dim();
+                debug_assert_eq!(self.inputs.len(), data.len() * d);
+                for (col, &i) in self.acts[0].chunks_exact_mut(d).zip(idx) {
+                    col.copy_from_slice(&self.inputs[i * d..(i + 1) * d]);
+                }
+            }
+        }
         self.forward(model.activation, idx.len());
         let n_layers = self.layers.len();
         let y = &self.acts[n_layers][..NU * idx.len()];
@@ -211,11 +245,11 @@ fn whiten<T: Real, const NU: usize>(
     x0: &mut [T],
     norm: &Normalisation<NU>,
     data: &Dataset<NU>,
-    idx: &[usize],
+    idx: impl Iterator<Item = usize>,
 ) {
     let d = data.observation_dim();
     let obs = data.observations_flat();
-    for (col, &i) in x0.chunks_exact_mut(d).zip(idx) {
+    for (col, i) in x0.chunks_exact_mut(d).zip(idx) {
         let o = &obs[i * d..(i + 1) * d];
         for (((x, v), m), s) in col
             .iter_mut()

@@ -1,7 +1,7 @@
 //! The training objective and its gradient over a dataset, through the
 //! batched `f64` passes.
 
-use crate::batch::BatchWork;
+use crate::batch::{BatchWork, Inputs};
 use crate::dataset::Dataset;
 use crate::error::PolicyError;
 use crate::mlp::GaussianMlp;
@@ -32,7 +32,13 @@ impl<const NU: usize> GaussianMlp<NU> {
             for (slot, i) in idx.iter_mut().zip(start..end) {
                 *slot = i;
             }
-            total += work.pass(self.pass_model(), data, &idx[..end - start], None);
+            total += work.pass(
+                self.pass_model(),
+                data,
+                &idx[..end - start],
+                None,
+                Inputs::Whiten,
+            );
             start = end;
         }
         Ok(total / n as f64)
@@ -77,7 +83,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         let scale = 1.0 / indices.len() as f64;
         let mut total = 0.0;
         for chunk in indices.chunks(EVAL_CHUNK) {
-            total += work.pass(self.pass_model(), data, chunk, Some(scale));
+            total += work.pass(self.pass_model(), data, chunk, Some(scale), Inputs::Whiten);
             work.add_gradient_to(grad);
         }
         Ok(total * scale)

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use faer::traits::pulp::{Arch, Simd, WithSimd};
 
-use crate::batch::BatchWork;
+use crate::batch::{BatchWork, Inputs};
 use crate::config::{Arithmetic, TrainConfig};
 use crate::covariance::covariance_from_precisions;
 use crate::dataset::Dataset;
@@ -44,10 +44,14 @@ pub struct TrainReport {
 /// minibatches of [`TrainConfig::batch_size`] (the last one holds the
 /// remainder) and takes one Adam step per minibatch. The minibatch buffers
 /// (weights in the pass arithmetic, activations, gradients) are allocated
-/// when the fitter is built and reused by every minibatch and epoch; no
-/// allocation happens inside an epoch unless the dataset length changed
-/// since the previous one (then the index permutation is rebuilt once) or
-/// the batch grew (then the buffers are rebuilt once).
+/// when the fitter is built and reused by every minibatch and epoch. Each
+/// epoch first whitens the dataset's observations into a cache in the pass
+/// arithmetic, from which the minibatches copy their inputs (within one
+/// [`GaussianMlp::fit`], once for all its epochs: its dataset and
+/// normalisation are fixed). No allocation happens inside an epoch unless
+/// the dataset grew past the cache's capacity (then the cache grows once),
+/// its length changed since the previous epoch (then the index permutation
+/// is rebuilt once) or the batch grew (then the buffers are rebuilt once).
 #[derive(Debug, Clone)]
 pub struct AdamFitter<const NU: usize> {
     config: TrainConfig,
@@ -58,6 +62,10 @@ pub struct AdamFitter<const NU: usize> {
     rng: ChaCha8Rng,
     epoch: usize,
     sizes: Vec<usize>,
+    /// Whether the work's input cache holds the whitened observations of
+    /// the dataset of the running [`GaussianMlp::fit`] (a public
+    /// [`epoch`](Self::epoch) call always whitens its dataset anew).
+    inputs_cached: bool,
 }
 
 impl<const NU: usize> AdamFitter<NU> {
@@ -91,6 +99,7 @@ impl<const NU: usize> AdamFitter<NU> {
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             epoch: 0,
             sizes: model.sizes.clone(),
+            inputs_cached: false,
         })
     }
 
@@ -110,6 +119,18 @@ impl<const NU: usize> AdamFitter<NU> {
     /// parameters stay finite (the earlier steps of the epoch are kept;
     /// [`GaussianMlp::fit`] restores the parameters from before the call).
     pub fn epoch(
+        &mut self,
+        model: &mut GaussianMlp<NU>,
+        data: &Dataset<NU>,
+    ) -> Result<f64, PolicyError> {
+        self.inputs_cached = false;
+        self.epoch_on(model, data)
+    }
+
+    /// [`epoch`](Self::epoch), reusing the whitened inputs of the previous
+    /// call: only for the epochs of one [`GaussianMlp::fit`], whose dataset
+    /// and normalisation cannot change between them.
+    fn epoch_on(
         &mut self,
         model: &mut GaussianMlp<NU>,
         data: &Dataset<NU>,
@@ -139,6 +160,13 @@ impl<const NU: usize> AdamFitter<NU> {
             }
         }
         self.perm.shuffle(&mut self.rng);
+        if !self.inputs_cached {
+            match &mut self.work {
+                Work::F64(w, _) => w.cache_inputs(&model.norm, data),
+                Work::F32(w, _) => w.cache_inputs(&model.norm, data),
+            }
+            self.inputs_cached = true;
+        }
         let total = match &mut self.work {
             Work::F64(w, mo) => run_epoch(
                 model,
@@ -346,7 +374,7 @@ fn epoch_steps<const NU: usize, T: Real>(
         let end = (start + cfg.batch_size).min(n);
         let idx = &perm[start..end];
         let scale = 1.0 / idx.len() as f64;
-        let batch_loss = work.pass(model.pass_model(), data, idx, Some(scale));
+        let batch_loss = work.pass(model.pass_model(), data, idx, Some(scale), Inputs::Cached);
         let (pg, pw, layers) = work.gradient_weights_layers();
         if !(batch_loss.is_finite() && all_finite(pg)) {
             return Err(PolicyError::Diverged { epoch });
@@ -411,7 +439,7 @@ impl<const NU: usize> GaussianMlp<NU> {
         let epochs = config.epochs_for(data.len());
         let mut loss_per_epoch = Vec::with_capacity(epochs);
         for _ in 0..epochs {
-            match fitter.epoch(self, data) {
+            match fitter.epoch_on(self, data) {
                 Ok(l) => loss_per_epoch.push(l),
                 Err(e) => {
                     self.params.copy_from_slice(&backup);
