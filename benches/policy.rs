@@ -40,14 +40,26 @@ fn dataset(obs_dim: usize, n: usize, seed: u64) -> Dataset<NU> {
     data
 }
 
-fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
-    let data = dataset(obs_dim, 10_000, 7);
-    let mut model = GaussianMlp::<NU>::new(obs_dim, MlpConfig::default()).expect("valid net");
+/// A network of shape `mlp` on `obs_dim` inputs, warmed up by one epoch on
+/// its seeded dataset of `samples` samples, and that dataset.
+fn warmed(
+    obs_dim: usize,
+    mlp: MlpConfig,
+    samples: usize,
+    seed: u64,
+) -> (GaussianMlp<NU>, Dataset<NU>) {
+    let data = dataset(obs_dim, samples, seed);
+    let mut model = GaussianMlp::<NU>::new(obs_dim, mlp).expect("valid net");
     let warm = TrainConfig {
         epochs: 1,
         ..TrainConfig::default()
     };
     model.fit(&data, &warm).expect("fit");
+    (model, data)
+}
+
+fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
+    let (model, data) = warmed(obs_dim, MlpConfig::default(), 10_000, 7);
     let obs: Vec<f64> = data.observation(17).expect("sample").to_vec();
 
     c.bench_function(&format!("{name}/act"), |b| {
@@ -104,19 +116,11 @@ fn bench_net(c: &mut Criterion, name: &str, obs_dim: usize) {
 /// The wide laser network 40 → 256 → 256 → 4, warmed up by one epoch, and
 /// its 10,000-sample dataset.
 fn wide_model() -> (GaussianMlp<NU>, Dataset<NU>) {
-    let obs_dim = 40;
-    let data = dataset(obs_dim, 10_000, 7);
     let mlp = MlpConfig {
         hidden: vec![256, 256],
         ..MlpConfig::default()
     };
-    let mut model = GaussianMlp::<NU>::new(obs_dim, mlp).expect("valid net");
-    let warm = TrainConfig {
-        epochs: 1,
-        ..TrainConfig::default()
-    };
-    model.fit(&data, &warm).expect("fit");
-    (model, data)
+    warmed(40, mlp, 10_000, 7)
 }
 
 /// `epoch_10k_batch64_{f32,f64}`: one training epoch of `model` on `data`
@@ -155,13 +159,7 @@ fn bench_wide_epoch(c: &mut Criterion) {
 /// a budget of 4,000 Adam steps (7 whole epochs of 625 minibatches of 64),
 /// warm-started from a fitted network, default f32 passes.
 fn bench_refit(c: &mut Criterion, name: &str, obs_dim: usize) {
-    let data = dataset(obs_dim, 40_000, 11);
-    let mut model = GaussianMlp::<NU>::new(obs_dim, MlpConfig::default()).expect("valid net");
-    let warm = TrainConfig {
-        epochs: 1,
-        ..TrainConfig::default()
-    };
-    model.fit(&data, &warm).expect("fit");
+    let (model, data) = warmed(obs_dim, MlpConfig::default(), 40_000, 11);
     let refit = TrainConfig {
         step_budget: 4000,
         ..TrainConfig::default()
@@ -206,13 +204,7 @@ fn best(reps: usize, inner: usize, f: &mut dyn FnMut()) -> f64 {
 /// criterion's mean or median, which include preemption by other processes.
 fn best_of_report() {
     for (name, obs_dim) in [("laser_40", 40), ("camera_110", 110)] {
-        let data = dataset(obs_dim, 10_000, 7);
-        let mut model = GaussianMlp::<NU>::new(obs_dim, MlpConfig::default()).expect("valid net");
-        let warm = TrainConfig {
-            epochs: 1,
-            ..TrainConfig::default()
-        };
-        model.fit(&data, &warm).expect("fit");
+        let (model, data) = warmed(obs_dim, MlpConfig::default(), 10_000, 7);
         let obs: Vec<f64> = data.observation(17).expect("sample").to_vec();
         let act = best(2000, 100, &mut || {
             black_box(model.act(black_box(&obs)).expect("act"));

@@ -158,13 +158,12 @@ impl<const NU: usize> AdamFitter<NU> {
                 Work::F64(w, _) => *w = BatchWork::new(&model.sizes, bsz),
                 Work::F32(w, _) => *w = BatchWork::new(&model.sizes, bsz),
             }
+            // The new buffers hold no input cache.
+            self.inputs_cached = false;
         }
         self.perm.shuffle(&mut self.rng);
         if !self.inputs_cached {
-            match &mut self.work {
-                Work::F64(w, _) => w.cache_inputs(&model.norm, data),
-                Work::F32(w, _) => w.cache_inputs(&model.norm, data),
-            }
+            self.work.cache_inputs(model, data);
             self.inputs_cached = true;
         }
         let total = match &mut self.work {
@@ -240,6 +239,15 @@ impl Work {
         match self {
             Work::F64(w, _) => w.cap,
             Work::F32(w, _) => w.cap,
+        }
+    }
+
+    /// Whitens `data`'s observations with `model`'s normalisation into the
+    /// buffers' input cache.
+    fn cache_inputs<const NU: usize>(&mut self, model: &GaussianMlp<NU>, data: &Dataset<NU>) {
+        match self {
+            Work::F64(w, _) => w.cache_inputs(&model.norm, data),
+            Work::F32(w, _) => w.cache_inputs(&model.norm, data),
         }
     }
 }
