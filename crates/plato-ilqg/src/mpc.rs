@@ -234,17 +234,21 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Mpc<NX, NDX, NU> {
     fn shift(&mut self, nominal: SVector<f64, NU>) {
         let sol = &mut self.solver.sol;
         let t = sol.controls.len();
+        // Each buffer moves one knot forward; the last entry of each is
+        // written below, so bulk copies serve (a rotation moves large
+        // elements one at a time). `clamped` keeps its rotation: the last
+        // knot's flags stay those of the old first knot.
         if t > 1 {
-            sol.controls.rotate_left(1);
-            sol.gains.rotate_left(1);
-            sol.feedforward.rotate_left(1);
-            sol.covariances.rotate_left(1);
+            sol.controls.copy_within(1.., 0);
+            sol.gains.copy_within(1.., 0);
+            sol.feedforward.copy_within(1.., 0);
+            sol.covariances.copy_within(1.., 0);
             sol.clamped.rotate_left(1);
             sol.controls[t - 1] = sol.controls[t - 2];
             sol.gains[t - 1] = sol.gains[t - 2];
             sol.covariances[t - 1] = sol.covariances[t - 2];
         }
-        sol.states.rotate_left(1);
+        sol.states.copy_within(1.., 0);
         sol.states[t] = sol.states[t - 1];
         sol.feedforward[t - 1] = SVector::zeros();
         if self.config.shift_fill == ShiftFill::Nominal {

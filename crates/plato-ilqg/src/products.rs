@@ -42,16 +42,27 @@ pub(crate) fn mul_add<const R: usize, const K: usize, const C: usize>(
     a: &SMatrix<f64, R, K>,
     b: &SMatrix<f64, K, C>,
 ) -> SMatrix<f64, R, C> {
+    let mut out = *add;
+    mul_add_into(&mut out, a, b);
+    out
+}
+
+/// `out += a b` in place, in [`mul_add`]'s order (the same entries to the
+/// bit when `out` holds the addend): no result is copied out.
+#[inline(always)]
+pub(crate) fn mul_add_into<const R: usize, const K: usize, const C: usize>(
+    out: &mut SMatrix<f64, R, C>,
+    a: &SMatrix<f64, R, K>,
+    b: &SMatrix<f64, K, C>,
+) {
     let (a, b) = (&a.data.0, &b.data.0);
-    let mut out = add.data.0;
-    for (col, bj) in out.iter_mut().zip(b) {
+    for (col, bj) in out.data.0.iter_mut().zip(b) {
         for (ak, s) in a.iter().zip(bj) {
             for (c, v) in col.iter_mut().zip(ak) {
                 *c += v * s;
             }
         }
     }
-    SMatrix::from_data(ArrayStorage(out))
 }
 
 /// `H⁻¹ b` for the Cholesky factor `L` of `H` (`L Lᵀ x = b`): per column,
@@ -113,7 +124,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    use super::{cholesky_solve, mul, mul_add};
+    use super::{cholesky_solve, mul, mul_add, mul_add_into};
 
     fn random<const R: usize, const C: usize>(rng: &mut ChaCha8Rng) -> SMatrix<f64, R, C> {
         SMatrix::from_fn(|_, _| rng.random_range(-1.0..1.0))
@@ -134,6 +145,9 @@ mod tests {
         let mut expected = add;
         expected.gemm(1.0, &a, &b, 1.0);
         same_bits(&mul_add(&add, &a, &b), &expected);
+        let mut in_place = add;
+        mul_add_into(&mut in_place, &a, &b);
+        same_bits(&in_place, &expected);
     }
 
     fn check_solve<const N: usize, const C: usize>(rng: &mut ChaCha8Rng) {

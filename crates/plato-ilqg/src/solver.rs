@@ -200,9 +200,12 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
 
     /// Shifts the cached Jacobians along with a plan shifted by one knot.
     pub(crate) fn shift_derivatives(&mut self) {
-        self.fx.rotate_left(1);
-        self.fu.rotate_left(1);
-        self.jac_valid.rotate_left(1);
+        // The last knot's Jacobians are marked invalid below (the next
+        // rollout computes them before any use), so a bulk copy serves: a
+        // rotation of these large elements moves them one at a time.
+        self.fx.copy_within(1.., 0);
+        self.fu.copy_within(1.., 0);
+        self.jac_valid.copy_within(1.., 0);
         if let Some(last) = self.jac_valid.last_mut() {
             *last = false;
         }

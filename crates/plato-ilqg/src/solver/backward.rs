@@ -16,7 +16,7 @@ use super::{Ilqg, Pin};
 use crate::boxqp::{box_qp, masked_hessian};
 use crate::config::RegularisationKind;
 use crate::cost::StageExpansion;
-use crate::products::{cholesky_solve, mul, mul_add};
+use crate::products::{cholesky_solve, mul, mul_add, mul_add_into};
 
 /// How a backward pass ended.
 pub(super) enum Backward {
@@ -257,14 +257,16 @@ impl<const NX: usize, const NDX: usize, const NU: usize> Ilqg<NX, NDX, NU> {
     ) {
         let e = &self.exp[t];
         let qx = e.lx + mul(fxt, vx);
-        let mut qxx = mul_add(&e.lxx, fxt, &mul(vxx, &self.fx[t]));
-        symmetrise(&mut qxx);
+        // `Qxx = lxx + fxᵀ V'xx fx`, built in `vxx` (V'xx is read first).
+        let vxx_fx = mul(vxx, &self.fx[t]);
+        *vxx = e.lxx;
+        mul_add_into(vxx, fxt, &vxx_fx);
+        symmetrise(vxx);
         let gt = step.gain.transpose();
         *vx = qx + mul(&gt, &(quu_k + q.qu)) + mul(&q.qux.transpose(), &step.k);
         let z = mul(&gt, &mul_add(&q.qux, &(q.quu * 0.5), &step.gain));
         // Symmetric by construction: `z[(r, c)] + z[(c, r)]` is the same sum
-        // either way round and `qxx` is symmetrised.
-        *vxx = qxx;
+        // either way round and `Qxx` is symmetrised.
         for c in 0..NDX {
             for r in 0..NDX {
                 vxx[(r, c)] += z[(r, c)] + z[(c, r)];
