@@ -1,7 +1,9 @@
-import json,sys
+import gzip,json,sys
+# usage: compare.py FIRST SECOND (records.jsonl, or .jsonl.gz as archived);
+# exits 1 if a record of FIRST differs from SECOND's.
 def load(p):
     out={}
-    for line in open(p):
+    for line in (gzip.open(p,'rt') if p.endswith('.gz') else open(p)):
         r=json.loads(line)
         k=(r['method'],r['seed'],r['iteration'])
         r={a:b for a,b in r.items() if not a.startswith('wall_')}
@@ -22,3 +24,4 @@ for k in a:
             for f in a[k]:
                 if a[k][f]!=b[k].get(f): print(k,f,a[k][f],b[k].get(f))
 print(f"{len(a)} records, {diff} differ (ignoring wall_* fields)")
+sys.exit(1 if diff else 0)
